@@ -1,1 +1,20 @@
+//! repose-dem: a Hertz–Mindlin discrete element engine for spheres and rigid multisphere bodies.
+//!
+//! The world is plain data ([`world::World`]); a [`stepper::Simulation`] advances it through
+//! named stages. Contact laws compose from small sub-models ([`contact`]); walls are analytic
+//! primitives or triangle meshes ([`walls`]). No files, no configuration formats: the case crate
+//! builds worlds from case files.
 
+pub mod contact;
+pub mod health;
+pub mod ids;
+pub mod integrate;
+pub mod material;
+pub mod neighbors;
+pub mod shape;
+pub mod stepper;
+pub mod timestep;
+pub mod walls;
+pub mod world;
+
+pub use glam;

@@ -1,0 +1,356 @@
+//! Neighbour search: a cell grid with a Verlet skin, rebuilt when any sphere has moved more than
+//! half the skin since the last build (a displacement criterion, as LIGGGHTS `neigh_modify check
+//! yes`). Candidate pairs are all spheres of different bodies whose surfaces are closer than the
+//! skin; candidate wall contacts are the wall features within the skin of a sphere. The contact
+//! history of pairs that were touching is carried into the new lists, keyed by stable sphere ids.
+//!
+//! The grid's cell edge is the largest sphere diameter plus the skin, so a sphere's partners lie in
+//! the 27 surrounding cells; building is O(N) for polydisperse radii within one order of magnitude.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::contact::ContactHistory;
+use crate::world::World;
+
+/// One candidate particle–particle contact and its per-step result.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PairContact {
+    /// Sphere index i (i < j).
+    pub i: u32,
+    /// Sphere index j.
+    pub j: u32,
+    /// History of the contact law.
+    pub history: ContactHistory,
+    /// Force on i this step [N].
+    pub force: DVec3,
+    /// Torque on i about its centre [N·m].
+    pub torque_i: DVec3,
+    /// Torque on j about its centre [N·m].
+    pub torque_j: DVec3,
+}
+
+/// One candidate sphere–wall contact and its per-step result.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WallContact {
+    /// Sphere index.
+    pub sphere: u32,
+    /// Wall index.
+    pub wall: u32,
+    /// Feature of the wall geometry (triangle index for meshes).
+    pub feature: u32,
+    /// History of the contact law.
+    pub history: ContactHistory,
+    /// Force on the sphere this step [N].
+    pub force: DVec3,
+    /// Torque on the sphere about its centre [N·m].
+    pub torque: DVec3,
+}
+
+/// The neighbour lists and the state needed to decide when to rebuild them.
+#[derive(Clone, Debug, Default)]
+pub struct NeighborList {
+    /// Skin distance [m].
+    pub skin: f64,
+    /// Candidate pairs, sorted by (i, j).
+    pub pairs: Vec<PairContact>,
+    /// Candidate wall contacts, sorted by sphere.
+    pub walls: Vec<WallContact>,
+    /// Per sphere, where its entries start in `adjacency` (length N + 1).
+    pub adjacency_offsets: Vec<u32>,
+    /// Pair index × 2 + (0 if the sphere is i, 1 if it is j).
+    pub adjacency: Vec<u32>,
+    /// Per sphere, where its wall contacts start in `walls` (length N + 1).
+    pub wall_offsets: Vec<u32>,
+    /// Sphere positions at the last build [m].
+    reference: Vec<DVec3>,
+    /// Stable sphere ids at the last build (the indices in the lists refer to that order).
+    reference_uids: Vec<u32>,
+    /// Wall displacements at the last build [m].
+    wall_reference: Vec<DVec3>,
+    /// Set when spheres were added or removed: the lists' indices are stale.
+    stale: bool,
+    /// Number of builds so far.
+    pub builds: u64,
+    // Scratch, kept to avoid reallocating at every build.
+    cell_of: Vec<u32>,
+    cell_start: Vec<u32>,
+    sorted: Vec<u32>,
+}
+
+type PairKey = (u32, u32);
+
+impl NeighborList {
+    /// An empty list with skin `skin` [m].
+    pub fn new(skin: f64) -> Self {
+        Self {
+            skin,
+            ..Default::default()
+        }
+    }
+
+    /// Whether the lists must be rebuilt: sphere count changed, or any sphere (relative to the
+    /// walls) moved more than half the skin.
+    pub fn needs_rebuild(&self, world: &World) -> bool {
+        let s = &world.spheres;
+        if self.stale
+            || self.reference.len() != s.len()
+            || self.wall_reference.len() != world.walls.len()
+        {
+            return true;
+        }
+        let wall_move = world
+            .walls
+            .iter()
+            .zip(&self.wall_reference)
+            .map(|(w, r)| (w.displacement - *r).length())
+            .fold(0.0, f64::max);
+        let limit = 0.5 * self.skin - wall_move;
+        if limit <= 0.0 {
+            return true;
+        }
+        let limit2 = limit * limit;
+        s.position
+            .par_iter()
+            .zip(self.reference.par_iter())
+            .with_min_len(4096)
+            .any(|(p, r)| (*p - *r).length_squared() > limit2)
+    }
+
+    /// Marks the lists stale (spheres were added or removed); the next check rebuilds them.
+    pub fn invalidate(&mut self) {
+        self.stale = true;
+    }
+
+    /// Rebuilds both lists, carrying contact history over by stable sphere ids.
+    pub fn rebuild(&mut self, world: &World) {
+        self.builds += 1;
+        let s = &world.spheres;
+        let n = s.len();
+
+        // History of the contacts that were touching, keyed by (uid_i, uid_j).
+        let mut old_pairs: Vec<(PairKey, ContactHistory)> = self
+            .pairs
+            .iter()
+            .filter(|p| p.history != ContactHistory::default())
+            .filter_map(|p| {
+                let (ui, uj) = (
+                    *self.reference_uids.get(p.i as usize)?,
+                    *self.reference_uids.get(p.j as usize)?,
+                );
+                Some(((ui, uj), p.history))
+            })
+            .collect();
+        old_pairs.sort_unstable_by_key(|e| e.0);
+        let mut old_walls: Vec<((u32, u32, u32), ContactHistory)> = self
+            .walls
+            .iter()
+            .filter(|c| c.history != ContactHistory::default())
+            .filter_map(|c| {
+                let u = *self.reference_uids.get(c.sphere as usize)?;
+                Some(((u, c.wall, c.feature), c.history))
+            })
+            .collect();
+        old_walls.sort_unstable_by_key(|e| e.0);
+
+        self.build_pairs(world);
+        for p in &mut self.pairs {
+            let (ui, uj) = (s.uid[p.i as usize], s.uid[p.j as usize]);
+            if let Ok(k) = old_pairs.binary_search_by_key(&(ui, uj), |e| e.0) {
+                p.history = old_pairs[k].1;
+            } else if let Ok(k) = old_pairs.binary_search_by_key(&(uj, ui), |e| e.0) {
+                // Same contact seen from the other side: the history vectors change sign.
+                let h = old_pairs[k].1;
+                p.history = ContactHistory {
+                    tangential: -h.tangential,
+                    rolling: -h.rolling,
+                };
+            }
+        }
+        self.build_walls(world);
+        for c in &mut self.walls {
+            let key = (s.uid[c.sphere as usize], c.wall, c.feature);
+            if let Ok(k) = old_walls.binary_search_by_key(&key, |e| e.0) {
+                c.history = old_walls[k].1;
+            }
+        }
+
+        // Adjacency (CSR) of spheres to pairs, in pair order: deterministic reductions.
+        let mut counts = vec![0u32; n + 1];
+        for p in &self.pairs {
+            counts[p.i as usize + 1] += 1;
+            counts[p.j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            counts[k + 1] += counts[k];
+        }
+        let mut fill = counts.clone();
+        self.adjacency.clear();
+        self.adjacency.resize(2 * self.pairs.len(), 0);
+        for (k, p) in self.pairs.iter().enumerate() {
+            let a = &mut fill[p.i as usize];
+            self.adjacency[*a as usize] = 2 * k as u32;
+            *a += 1;
+            let b = &mut fill[p.j as usize];
+            self.adjacency[*b as usize] = 2 * k as u32 + 1;
+            *b += 1;
+        }
+        self.adjacency_offsets = counts;
+
+        self.reference.clear();
+        self.reference.extend_from_slice(&s.position);
+        self.reference_uids.clear();
+        self.reference_uids.extend_from_slice(&s.uid);
+        self.wall_reference = world.walls.iter().map(|w| w.displacement).collect();
+        self.stale = false;
+    }
+
+    fn build_pairs(&mut self, world: &World) {
+        let s = &world.spheres;
+        let n = s.len();
+        self.pairs.clear();
+        if n < 2 {
+            return;
+        }
+        let max_r = s.radius.iter().copied().fold(0.0, f64::max);
+        let (lo, hi) = s.position.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        let mut cell = 2.0 * max_r + self.skin;
+        let extent = (hi - lo).max(DVec3::splat(cell));
+        // Bound the grid's memory: at most ~8 cells per sphere plus a floor.
+        let max_cells = (8 * n).max(1 << 16) as f64;
+        loop {
+            let d = (extent / cell).floor() + DVec3::ONE;
+            if d.x * d.y * d.z <= max_cells {
+                break;
+            }
+            cell *= 1.25;
+        }
+        let dims = ((extent / cell).floor() + DVec3::ONE).as_uvec3();
+        let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
+        let cell_index = |p: DVec3| -> (usize, usize, usize) {
+            let c = ((p - lo) / cell).floor();
+            (
+                (c.x.max(0.0) as usize).min(nx - 1),
+                (c.y.max(0.0) as usize).min(ny - 1),
+                (c.z.max(0.0) as usize).min(nz - 1),
+            )
+        };
+        let ncells = nx * ny * nz;
+        self.cell_of.clear();
+        self.cell_of.extend(s.position.iter().map(|p| {
+            let (x, y, z) = cell_index(*p);
+            (x + nx * (y + ny * z)) as u32
+        }));
+        self.cell_start.clear();
+        self.cell_start.resize(ncells + 1, 0);
+        for &c in &self.cell_of {
+            self.cell_start[c as usize + 1] += 1;
+        }
+        for c in 0..ncells {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.sorted.clear();
+        self.sorted.resize(n, 0);
+        {
+            let mut fill = self.cell_start.clone();
+            for (i, &c) in self.cell_of.iter().enumerate() {
+                self.sorted[fill[c as usize] as usize] = i as u32;
+                fill[c as usize] += 1;
+            }
+        }
+        let skin = self.skin;
+        let (cell_start, sorted) = (&self.cell_start, &self.sorted);
+        let chunks: Vec<Vec<PairContact>> = (0..n)
+            .into_par_iter()
+            .chunks(1024)
+            .map(|idx| {
+                let mut out = Vec::with_capacity(idx.len() * 8);
+                let mut js: Vec<u32> = Vec::with_capacity(64);
+                for i in idx {
+                    let pi = s.position[i];
+                    let ri = s.radius[i];
+                    let bi = s.body[i];
+                    let (cx, cy, cz) = cell_index(pi);
+                    js.clear();
+                    for z in cz.saturating_sub(1)..=(cz + 1).min(nz - 1) {
+                        for y in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
+                            for x in cx.saturating_sub(1)..=(cx + 1).min(nx - 1) {
+                                let c = x + nx * (y + ny * z);
+                                for &j in
+                                    &sorted[cell_start[c] as usize..cell_start[c + 1] as usize]
+                                {
+                                    let ju = j as usize;
+                                    if ju <= i || s.body[ju] == bi {
+                                        continue;
+                                    }
+                                    let reach = ri + s.radius[ju] + skin;
+                                    if (s.position[ju] - pi).length_squared() < reach * reach {
+                                        js.push(j);
+                                    }
+                                }
+                            }
+                        }
+                    }
+                    js.sort_unstable();
+                    out.extend(js.iter().map(|&j| PairContact {
+                        i: i as u32,
+                        j,
+                        ..Default::default()
+                    }));
+                }
+                out
+            })
+            .collect();
+        self.pairs.reserve(chunks.iter().map(Vec::len).sum());
+        for c in chunks {
+            self.pairs.extend(c);
+        }
+    }
+
+    fn build_walls(&mut self, world: &World) {
+        let s = &world.spheres;
+        let n = s.len();
+        let skin = self.skin;
+        let chunks: Vec<Vec<WallContact>> = (0..n)
+            .into_par_iter()
+            .chunks(1024)
+            .map(|idx| {
+                let mut out = Vec::new();
+                let mut features = Vec::new();
+                for i in idx {
+                    for (w, wall) in world.walls.iter().enumerate() {
+                        if !wall.active {
+                            continue;
+                        }
+                        features.clear();
+                        let local = s.position[i] - wall.displacement;
+                        wall.geometry
+                            .near_features(local, s.radius[i] + skin, &mut features);
+                        out.extend(features.iter().map(|&f| WallContact {
+                            sphere: i as u32,
+                            wall: w as u32,
+                            feature: f,
+                            ..Default::default()
+                        }));
+                    }
+                }
+                out
+            })
+            .collect();
+        self.walls.clear();
+        for c in chunks {
+            self.walls.extend(c);
+        }
+        self.wall_offsets.clear();
+        self.wall_offsets.resize(n + 1, 0);
+        for c in &self.walls {
+            self.wall_offsets[c.sphere as usize + 1] += 1;
+        }
+        for k in 0..n {
+            self.wall_offsets[k + 1] += self.wall_offsets[k];
+        }
+    }
+}

@@ -1,0 +1,445 @@
+//! The time step as named stages: `integrate_first_half` (kick, drift), `move_walls`,
+//! `update_spheres`, `update_neighbors`, `compute_contact_forces`, `integrate_second_half` (kick),
+//! then `check_health`. Contact results go into contact-indexed buffers in parallel and are reduced
+//! per sphere and per body in a fixed order, so results are bitwise identical for any thread count.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::contact::{self, ContactInput, ContactModel, RollingLever};
+use crate::health::Instability;
+use crate::integrate;
+use crate::neighbors::{NeighborList, PairContact};
+use crate::walls::WallTouch;
+use crate::world::{Removal, World};
+
+/// Pairs per parallel task (fixed, so the work split does not depend on the thread count).
+const CHUNK: usize = 1024;
+
+/// Settings of the time loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepSettings {
+    /// Time step [s].
+    pub time_step: f64,
+    /// Neighbour skin [m].
+    pub skin: f64,
+    /// An overlap larger than this fraction of the smaller radius is an instability [-].
+    pub max_overlap_fraction: f64,
+    /// Steps between NaN checks and wall-removal checks.
+    pub check_every: u64,
+}
+
+/// A running simulation: the world plus the neighbour lists and settings.
+#[derive(Debug)]
+pub struct Simulation {
+    pub world: World,
+    pub neighbors: NeighborList,
+    pub settings: StepSettings,
+    /// Largest overlap / radius seen in the last force computation [-].
+    pub max_overlap_fraction: f64,
+    /// Total force on each wall in the last step [N].
+    pub wall_forces: Vec<DVec3>,
+    forces_ready: bool,
+}
+
+impl Simulation {
+    /// Wraps a world; forces are computed before the first step.
+    pub fn new(world: World, settings: StepSettings) -> Self {
+        let nw = world.walls.len();
+        Self {
+            world,
+            neighbors: NeighborList::new(settings.skin),
+            settings,
+            max_overlap_fraction: 0.0,
+            wall_forces: vec![DVec3::ZERO; nw],
+            forces_ready: false,
+        }
+    }
+
+    /// Tells the stepper that bodies were added to or removed from the world.
+    pub fn bodies_changed(&mut self) {
+        self.neighbors.invalidate();
+        self.forces_ready = false;
+    }
+
+    /// Advances one time step.
+    pub fn step(&mut self) -> Result<(), Instability> {
+        if !self.forces_ready {
+            self.update_spheres();
+            self.update_neighbors();
+            self.compute_contact_forces();
+            self.forces_ready = true;
+        }
+        let dt = self.settings.time_step;
+        self.integrate_first_half(dt);
+        self.move_walls(dt);
+        self.update_spheres();
+        self.update_neighbors();
+        self.compute_contact_forces();
+        self.integrate_second_half(dt);
+        self.world.time += dt;
+        self.world.step += 1;
+        if self.world.step.is_multiple_of(self.settings.check_every) {
+            self.remove_walls();
+        }
+        self.check_health()
+    }
+
+    /// Positions, orientations and half-step velocities: `v += F/m·dt/2`, `L += τ·dt/2`,
+    /// `x += v·dt`, free rotation over dt.
+    fn integrate_first_half(&mut self, dt: f64) {
+        let b = &mut self.world.bodies;
+        let half = 0.5 * dt;
+        (
+            b.position.par_iter_mut(),
+            b.velocity.par_iter_mut(),
+            b.orientation.par_iter_mut(),
+            b.angular_momentum.par_iter_mut(),
+            b.omega.par_iter_mut(),
+            b.force.par_iter(),
+            b.torque.par_iter(),
+            b.mass.par_iter(),
+            b.inertia.par_iter(),
+        )
+            .into_par_iter()
+            .with_min_len(1024)
+            .for_each(|(x, v, q, l, w, f, t, m, inertia)| {
+                *v += *f / *m * half;
+                *l += *t * half;
+                *x += *v * dt;
+                let iso = (inertia.x - inertia.y).abs() <= 1e-12 * inertia.x
+                    && (inertia.x - inertia.z).abs() <= 1e-12 * inertia.x;
+                *q = integrate::rotate(*q, *inertia, *l, dt, iso);
+                *w = integrate::angular_velocity(*q, *inertia, *l);
+            });
+    }
+
+    /// Full-step velocities: `v += F/m·dt/2`, `L += τ·dt/2`, ω from L.
+    fn integrate_second_half(&mut self, dt: f64) {
+        let b = &mut self.world.bodies;
+        let half = 0.5 * dt;
+        (
+            b.velocity.par_iter_mut(),
+            b.angular_momentum.par_iter_mut(),
+            b.omega.par_iter_mut(),
+            b.orientation.par_iter(),
+            b.force.par_iter(),
+            b.torque.par_iter(),
+            b.mass.par_iter(),
+            b.inertia.par_iter(),
+        )
+            .into_par_iter()
+            .with_min_len(1024)
+            .for_each(|(v, l, w, q, f, t, m, inertia)| {
+                *v += *f / *m * half;
+                *l += *t * half;
+                *w = integrate::angular_velocity(*q, *inertia, *l);
+            });
+    }
+
+    fn move_walls(&mut self, dt: f64) {
+        for w in &mut self.world.walls {
+            if w.active {
+                w.displacement += w.velocity * dt;
+            }
+        }
+    }
+
+    /// Removes the walls whose removal rule is met.
+    fn remove_walls(&mut self) {
+        let t = self.world.time;
+        let mut ke_per_mass = None;
+        let mut removed = false;
+        for k in 0..self.world.walls.len() {
+            let w = &self.world.walls[k];
+            if !w.active {
+                continue;
+            }
+            let due = match w.removal {
+                None => false,
+                Some(Removal::AtTime(at)) => t >= at,
+                Some(Removal::AtRest {
+                    kinetic_energy_per_mass,
+                    after,
+                }) => {
+                    t >= after && {
+                        let e = *ke_per_mass.get_or_insert_with(|| {
+                            let m = self.world.total_mass();
+                            if m > 0.0 {
+                                self.world.kinetic_energy() / m
+                            } else {
+                                0.0
+                            }
+                        });
+                        e < kinetic_energy_per_mass
+                    }
+                }
+            };
+            if due {
+                let w = &mut self.world.walls[k];
+                w.active = false;
+                w.removed_at = Some(t);
+                removed = true;
+            }
+        }
+        if removed {
+            self.neighbors.invalidate();
+        }
+    }
+
+    /// Sphere centres, arms, velocities and angular velocities from their bodies.
+    fn update_spheres(&mut self) {
+        let b = &self.world.bodies;
+        let s = &mut self.world.spheres;
+        (
+            s.position.par_iter_mut(),
+            s.arm.par_iter_mut(),
+            s.velocity.par_iter_mut(),
+            s.omega.par_iter_mut(),
+            s.offset.par_iter(),
+            s.body.par_iter(),
+        )
+            .into_par_iter()
+            .with_min_len(2048)
+            .for_each(|(x, arm, v, w, offset, body)| {
+                let k = *body as usize;
+                let a = b.orientation[k] * *offset;
+                *arm = a;
+                *x = b.position[k] + a;
+                *w = b.omega[k];
+                *v = b.velocity[k] + b.omega[k].cross(a);
+            });
+    }
+
+    fn update_neighbors(&mut self) {
+        if self.neighbors.needs_rebuild(&self.world) {
+            self.neighbors.rebuild(&self.world);
+            if self.wall_forces.len() != self.world.walls.len() {
+                self.wall_forces = vec![DVec3::ZERO; self.world.walls.len()];
+            }
+        }
+    }
+
+    /// All contact forces, then per-sphere and per-body sums (with gravity).
+    fn compute_contact_forces(&mut self) {
+        let dt = self.settings.time_step;
+        let world = &self.world;
+        let model = world.model;
+        let s = &world.spheres;
+        let max_pair = self
+            .neighbors
+            .pairs
+            .par_chunks_mut(CHUNK)
+            .map(|chunk| {
+                let mut worst = 0.0f64;
+                for c in chunk {
+                    worst = worst.max(pair_contact(world, &model, c, dt));
+                }
+                worst
+            })
+            .reduce(|| 0.0, f64::max);
+
+        let walls = &world.walls;
+        let max_wall = self
+            .neighbors
+            .walls
+            .par_chunk_by_mut(|a, b| a.sphere == b.sphere)
+            .map(|group| {
+                let i = group[0].sphere as usize;
+                let (x, r) = (s.position[i], s.radius[i]);
+                let mut worst = 0.0f64;
+                // Touches already used in this group, to drop duplicates of one physical contact.
+                let mut used: [(u32, WallTouch); 8] = [(u32::MAX, NO_TOUCH); 8];
+                let mut n_used = 0usize;
+                for c in group.iter_mut() {
+                    let wall = &walls[c.wall as usize];
+                    let touch = if wall.active {
+                        wall.geometry.touch(c.feature, x - wall.displacement, r)
+                    } else {
+                        None
+                    };
+                    let Some(t) = touch.filter(|t| {
+                        !used[..n_used]
+                            .iter()
+                            .any(|(w, u)| *w == c.wall && wall.geometry.same_contact(u, t, r))
+                    }) else {
+                        c.history = Default::default();
+                        c.force = DVec3::ZERO;
+                        c.torque = DVec3::ZERO;
+                        continue;
+                    };
+                    if n_used < used.len() {
+                        used[n_used] = (c.wall, t);
+                        n_used += 1;
+                    }
+                    let m = world.spheres.body_mass[i];
+                    let lever_c = -t.normal * (r - 0.5 * t.overlap);
+                    let input = ContactInput {
+                        overlap: t.overlap,
+                        normal: t.normal,
+                        effective_radius: r,
+                        effective_mass: m,
+                        relative_velocity: s.velocity[i] + s.omega[i].cross(lever_c)
+                            - wall.velocity,
+                        omega_i: s.omega[i],
+                        omega_j: DVec3::ZERO,
+                        lever_i: match model.rolling_lever {
+                            RollingLever::ContactDistance => (s.arm[i] + lever_c).length(),
+                            RollingLever::SphereRadius | RollingLever::EffectiveRadius => r,
+                        },
+                        lever_j: 0.0,
+                        rolling_inertia: 1.4 * m * r * r,
+                        wall: true,
+                        dt,
+                    };
+                    let props = world.pairs.get(s.material[i], wall.material.0);
+                    let res = contact::evaluate(&model, props, &input, &mut c.history);
+                    c.force = res.force;
+                    c.torque = lever_c.cross(res.force) + res.rolling_torque_i;
+                    worst = worst.max(t.overlap / r);
+                }
+                worst
+            })
+            .reduce(|| 0.0, f64::max);
+        self.max_overlap_fraction = max_pair.max(max_wall);
+
+        // Per-sphere sums in adjacency order.
+        let nl = &self.neighbors;
+        let s = &mut self.world.spheres;
+        (s.force.par_iter_mut(), s.torque.par_iter_mut())
+            .into_par_iter()
+            .enumerate()
+            .with_min_len(2048)
+            .for_each(|(i, (f, t))| {
+                let mut force = DVec3::ZERO;
+                let mut torque = DVec3::ZERO;
+                let (a, b) = (
+                    nl.adjacency_offsets[i] as usize,
+                    nl.adjacency_offsets[i + 1] as usize,
+                );
+                for &e in &nl.adjacency[a..b] {
+                    let p = &nl.pairs[(e >> 1) as usize];
+                    if e & 1 == 0 {
+                        force += p.force;
+                        torque += p.torque_i;
+                    } else {
+                        force -= p.force;
+                        torque += p.torque_j;
+                    }
+                }
+                let (a, b) = (nl.wall_offsets[i] as usize, nl.wall_offsets[i + 1] as usize);
+                for c in &nl.walls[a..b] {
+                    force += c.force;
+                    torque += c.torque;
+                }
+                *f = force;
+                *t = torque;
+            });
+
+        // Per-body sums (spheres of a body are contiguous) plus gravity.
+        let g = self.world.gravity;
+        let s = &self.world.spheres;
+        let b = &mut self.world.bodies;
+        (
+            b.force.par_iter_mut(),
+            b.torque.par_iter_mut(),
+            b.first_sphere.par_iter(),
+            b.sphere_count.par_iter(),
+            b.mass.par_iter(),
+        )
+            .into_par_iter()
+            .with_min_len(2048)
+            .for_each(|(f, t, first, count, m)| {
+                let (a, e) = (*first as usize, (*first + *count) as usize);
+                let mut force = *m * g;
+                let mut torque = DVec3::ZERO;
+                for k in a..e {
+                    force += s.force[k];
+                    torque += s.torque[k] + s.arm[k].cross(s.force[k]);
+                }
+                *f = force;
+                *t = torque;
+            });
+
+        // Reaction on the walls, summed in a fixed order.
+        for f in &mut self.wall_forces {
+            *f = DVec3::ZERO;
+        }
+        for c in &self.neighbors.walls {
+            self.wall_forces[c.wall as usize] -= c.force;
+        }
+    }
+
+    fn check_health(&self) -> Result<(), Instability> {
+        let limit = self.settings.max_overlap_fraction;
+        let check_nan = self.world.step.is_multiple_of(self.settings.check_every);
+        if self.max_overlap_fraction <= limit && !check_nan {
+            return Ok(());
+        }
+        crate::health::check(&self.world, &self.neighbors, limit, check_nan)
+    }
+}
+
+const NO_TOUCH: WallTouch = WallTouch {
+    point: DVec3::ZERO,
+    normal: DVec3::ZERO,
+    overlap: 0.0,
+};
+
+/// One particle–particle contact; returns overlap / smaller radius (0 when apart).
+#[inline]
+fn pair_contact(world: &World, model: &ContactModel, c: &mut PairContact, dt: f64) -> f64 {
+    let s = &world.spheres;
+    let (i, j) = (c.i as usize, c.j as usize);
+    let d = s.position[i] - s.position[j];
+    let (ri, rj) = (s.radius[i], s.radius[j]);
+    let sum = ri + rj;
+    let dist2 = d.length_squared();
+    if dist2 >= sum * sum {
+        c.history = Default::default();
+        c.force = DVec3::ZERO;
+        c.torque_i = DVec3::ZERO;
+        c.torque_j = DVec3::ZERO;
+        return 0.0;
+    }
+    let dist = dist2.sqrt();
+    let n = if dist > 0.0 { d / dist } else { DVec3::Z };
+    let overlap = sum - dist;
+    // Contact point at the middle of the overlap; arms from each centre.
+    let ci = -n * (ri - 0.5 * overlap);
+    let cj = n * (rj - 0.5 * overlap);
+    let (mi, mj) = (s.body_mass[i], s.body_mass[j]);
+    let r_eff = ri * rj / sum;
+    let input = ContactInput {
+        overlap,
+        normal: n,
+        effective_radius: r_eff,
+        effective_mass: mi * mj / (mi + mj),
+        relative_velocity: (s.velocity[i] + s.omega[i].cross(ci))
+            - (s.velocity[j] + s.omega[j].cross(cj)),
+        omega_i: s.omega[i],
+        omega_j: s.omega[j],
+        lever_i: match model.rolling_lever {
+            RollingLever::ContactDistance => (s.arm[i] + ci).length(),
+            RollingLever::SphereRadius => ri,
+            RollingLever::EffectiveRadius => r_eff,
+        },
+        lever_j: match model.rolling_lever {
+            RollingLever::ContactDistance => (s.arm[j] + cj).length(),
+            RollingLever::SphereRadius => rj,
+            RollingLever::EffectiveRadius => r_eff,
+        },
+        rolling_inertia: {
+            let (a, b) = (1.4 * mi * ri * ri, 1.4 * mj * rj * rj);
+            a * b / (a + b)
+        },
+        wall: false,
+        dt,
+    };
+    let props = world.pairs.get(s.material[i], s.material[j]);
+    let res = contact::evaluate(model, props, &input, &mut c.history);
+    c.force = res.force;
+    c.torque_i = ci.cross(res.force) + res.rolling_torque_i;
+    c.torque_j = cj.cross(-res.force) + res.rolling_torque_j;
+    overlap / ri.min(rj)
+}

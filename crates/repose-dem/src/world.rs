@@ -1,0 +1,340 @@
+//! The world: plain data. Stores of component spheres and rigid bodies (structure of arrays),
+//! walls, materials, shapes and the clock. A single sphere is a body of one sphere: one code path.
+
+use glam::{DQuat, DVec3};
+
+use crate::contact::ContactModel;
+use crate::ids::{BodyId, MaterialId, ShapeId};
+use crate::material::{Material, PairTable};
+use crate::shape::Shape;
+use crate::walls::WallGeometry;
+
+/// Component spheres, the contact geometry. Spheres of one body are contiguous.
+#[derive(Clone, Debug, Default)]
+pub struct Spheres {
+    /// Centre [m].
+    pub position: Vec<DVec3>,
+    /// Velocity of the centre [m/s].
+    pub velocity: Vec<DVec3>,
+    /// Angular velocity of the owning body [rad/s].
+    pub omega: Vec<DVec3>,
+    /// Vector from the body's centre of mass to the sphere centre, world frame [m].
+    pub arm: Vec<DVec3>,
+    /// Centre in the body's principal frame [m].
+    pub offset: Vec<DVec3>,
+    /// Radius [m].
+    pub radius: Vec<f64>,
+    /// Mass of the owning body [kg].
+    pub body_mass: Vec<f64>,
+    /// Owning body index.
+    pub body: Vec<u32>,
+    /// Material index.
+    pub material: Vec<u16>,
+    /// Stable id, unique over the run (keys contact history).
+    pub uid: Vec<u32>,
+    /// Contact force [N].
+    pub force: Vec<DVec3>,
+    /// Contact torque about the sphere centre [N·m].
+    pub torque: Vec<DVec3>,
+}
+
+impl Spheres {
+    /// Number of spheres.
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+}
+
+/// Rigid bodies (particles), the dynamics.
+#[derive(Clone, Debug, Default)]
+pub struct Bodies {
+    /// Centre of mass [m].
+    pub position: Vec<DVec3>,
+    /// Velocity of the centre of mass [m/s].
+    pub velocity: Vec<DVec3>,
+    /// Orientation: rotation from the principal body frame to the world.
+    pub orientation: Vec<DQuat>,
+    /// Angular momentum about the centre of mass, world frame [kg·m²/s].
+    pub angular_momentum: Vec<DVec3>,
+    /// Angular velocity, world frame [rad/s].
+    pub omega: Vec<DVec3>,
+    /// Mass [kg].
+    pub mass: Vec<f64>,
+    /// Principal moments of inertia [kg·m²].
+    pub inertia: Vec<DVec3>,
+    /// Index of the first sphere.
+    pub first_sphere: Vec<u32>,
+    /// Number of spheres.
+    pub sphere_count: Vec<u32>,
+    /// Shape template.
+    pub shape: Vec<u32>,
+    /// Material.
+    pub material: Vec<u16>,
+    /// Particle id in order of creation, stable for the run.
+    pub id: Vec<u32>,
+    /// Total force (contacts and gravity) [N].
+    pub force: Vec<DVec3>,
+    /// Total torque about the centre of mass [N·m].
+    pub torque: Vec<DVec3>,
+}
+
+impl Bodies {
+    /// Number of bodies.
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+    /// Whether body `b` has isotropic inertia (a sphere), so ω = L/I in any frame.
+    #[inline]
+    pub fn is_isotropic(&self, b: usize) -> bool {
+        let i = self.inertia[b];
+        (i.x - i.y).abs() <= 1e-12 * i.x && (i.x - i.z).abs() <= 1e-12 * i.x
+    }
+}
+
+/// When a wall is taken away (the funnel's gate).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Removal {
+    /// At a simulated time [s].
+    AtTime(f64),
+    /// When the particles are at rest: mean kinetic energy per unit mass below
+    /// `kinetic_energy_per_mass` [J/kg], checked no earlier than `after` [s].
+    AtRest {
+        kinetic_energy_per_mass: f64,
+        after: f64,
+    },
+}
+
+/// A rigid boundary surface.
+#[derive(Clone, Debug)]
+pub struct Wall {
+    /// Name as given in the case file.
+    pub name: String,
+    /// Material.
+    pub material: MaterialId,
+    /// Geometry in the wall's own frame.
+    pub geometry: WallGeometry,
+    /// Prescribed translation velocity [m/s].
+    pub velocity: DVec3,
+    /// Displacement accumulated since the start [m].
+    pub displacement: DVec3,
+    /// Optional removal rule.
+    pub removal: Option<Removal>,
+    /// Whether the wall is still present.
+    pub active: bool,
+    /// Time the wall was removed [s].
+    pub removed_at: Option<f64>,
+}
+
+/// The whole simulated system.
+#[derive(Clone, Debug)]
+pub struct World {
+    pub spheres: Spheres,
+    pub bodies: Bodies,
+    pub walls: Vec<Wall>,
+    pub materials: Vec<Material>,
+    pub pairs: PairTable,
+    pub shapes: Vec<Shape>,
+    pub model: ContactModel,
+    /// Gravitational acceleration [m/s²].
+    pub gravity: DVec3,
+    /// Simulated time [s].
+    pub time: f64,
+    /// Steps taken.
+    pub step: u64,
+    next_body_id: u32,
+    next_sphere_uid: u32,
+}
+
+/// The initial state of a new body.
+#[derive(Clone, Copy, Debug)]
+pub struct BodyState {
+    /// Centre of mass [m].
+    pub position: DVec3,
+    /// Velocity [m/s].
+    pub velocity: DVec3,
+    /// Angular velocity, world frame [rad/s].
+    pub omega: DVec3,
+    /// Orientation of the shape's *user* frame in the world.
+    pub orientation: DQuat,
+}
+
+impl World {
+    /// An empty world with the given materials, resolved pair table, shapes and model.
+    pub fn new(
+        materials: Vec<Material>,
+        pairs: PairTable,
+        shapes: Vec<Shape>,
+        model: ContactModel,
+        gravity: DVec3,
+    ) -> Self {
+        Self {
+            spheres: Spheres::default(),
+            bodies: Bodies::default(),
+            walls: Vec::new(),
+            materials,
+            pairs,
+            shapes,
+            model,
+            gravity,
+            time: 0.0,
+            step: 0,
+            next_body_id: 0,
+            next_sphere_uid: 0,
+        }
+    }
+
+    /// Adds a body of `shape` and `material`; `mass_override` replaces density × volume and scales
+    /// the inertia with it [kg]. Returns its index.
+    pub fn add_body(
+        &mut self,
+        shape: ShapeId,
+        material: MaterialId,
+        state: BodyState,
+        mass_override: Option<f64>,
+    ) -> BodyId {
+        let s = &self.shapes[shape.0 as usize];
+        let density = self.materials[material.0 as usize].density;
+        let natural = density * s.volume;
+        let mass = mass_override.unwrap_or(natural);
+        let inertia = s.inertia_per_density * density * (mass / natural);
+        let orientation = (state.orientation * s.user_frame).normalize();
+        let b = self.bodies.len();
+        let bodies = &mut self.bodies;
+        bodies.position.push(state.position);
+        bodies.velocity.push(state.velocity);
+        bodies.orientation.push(orientation);
+        // L = R·I·Rᵀ·ω
+        let w_body = orientation.inverse() * state.omega;
+        bodies
+            .angular_momentum
+            .push(orientation * (inertia * w_body));
+        bodies.omega.push(state.omega);
+        bodies.mass.push(mass);
+        bodies.inertia.push(inertia);
+        bodies.first_sphere.push(self.spheres.len() as u32);
+        bodies.sphere_count.push(s.spheres.len() as u32);
+        bodies.shape.push(shape.0);
+        bodies.material.push(material.0);
+        bodies.id.push(self.next_body_id);
+        bodies.force.push(DVec3::ZERO);
+        bodies.torque.push(DVec3::ZERO);
+        self.next_body_id += 1;
+        let sp = &mut self.spheres;
+        for &(offset, radius) in &s.spheres {
+            let arm = orientation * offset;
+            sp.position.push(state.position + arm);
+            sp.velocity.push(state.velocity + state.omega.cross(arm));
+            sp.omega.push(state.omega);
+            sp.arm.push(arm);
+            sp.offset.push(offset);
+            sp.radius.push(radius);
+            sp.body_mass.push(mass);
+            sp.body.push(b as u32);
+            sp.material.push(material.0);
+            sp.uid.push(self.next_sphere_uid);
+            sp.force.push(DVec3::ZERO);
+            sp.torque.push(DVec3::ZERO);
+            self.next_sphere_uid += 1;
+        }
+        BodyId(b as u32)
+    }
+
+    /// Removes the bodies for which `remove` is true, keeping the order of the rest.
+    /// Returns how many were removed.
+    pub fn remove_bodies(&mut self, remove: &[bool]) -> usize {
+        let nb = self.bodies.len();
+        if !remove.iter().any(|&r| r) {
+            return 0;
+        }
+        let keep_body: Vec<bool> = remove.iter().map(|r| !r).collect();
+        let keep_sphere: Vec<bool> = self
+            .spheres
+            .body
+            .iter()
+            .map(|&b| keep_body[b as usize])
+            .collect();
+        let mut new_index = vec![u32::MAX; nb];
+        let mut next = 0u32;
+        for (b, &k) in keep_body.iter().enumerate() {
+            if k {
+                new_index[b] = next;
+                next += 1;
+            }
+        }
+        fn retain<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
+            let mut i = 0;
+            v.retain(|_| {
+                let k = keep[i];
+                i += 1;
+                k
+            });
+        }
+        let b = &mut self.bodies;
+        retain(&mut b.position, &keep_body);
+        retain(&mut b.velocity, &keep_body);
+        retain(&mut b.orientation, &keep_body);
+        retain(&mut b.angular_momentum, &keep_body);
+        retain(&mut b.omega, &keep_body);
+        retain(&mut b.mass, &keep_body);
+        retain(&mut b.inertia, &keep_body);
+        retain(&mut b.sphere_count, &keep_body);
+        retain(&mut b.shape, &keep_body);
+        retain(&mut b.material, &keep_body);
+        retain(&mut b.id, &keep_body);
+        retain(&mut b.force, &keep_body);
+        retain(&mut b.torque, &keep_body);
+        let s = &mut self.spheres;
+        retain(&mut s.position, &keep_sphere);
+        retain(&mut s.velocity, &keep_sphere);
+        retain(&mut s.omega, &keep_sphere);
+        retain(&mut s.arm, &keep_sphere);
+        retain(&mut s.offset, &keep_sphere);
+        retain(&mut s.radius, &keep_sphere);
+        retain(&mut s.body_mass, &keep_sphere);
+        retain(&mut s.body, &keep_sphere);
+        retain(&mut s.material, &keep_sphere);
+        retain(&mut s.uid, &keep_sphere);
+        retain(&mut s.force, &keep_sphere);
+        retain(&mut s.torque, &keep_sphere);
+        for body in s.body.iter_mut() {
+            *body = new_index[*body as usize];
+        }
+        let mut first = 0u32;
+        b.first_sphere.clear();
+        for &c in &b.sphere_count {
+            b.first_sphere.push(first);
+            first += c;
+        }
+        nb - self.bodies.len()
+    }
+
+    /// Total kinetic energy, translational and rotational [J].
+    pub fn kinetic_energy(&self) -> f64 {
+        let b = &self.bodies;
+        (0..b.len())
+            .map(|i| {
+                0.5 * b.mass[i] * b.velocity[i].length_squared()
+                    + 0.5 * b.omega[i].dot(b.angular_momentum[i])
+            })
+            .sum()
+    }
+
+    /// Total mass of the bodies [kg].
+    pub fn total_mass(&self) -> f64 {
+        self.bodies.mass.iter().sum()
+    }
+
+    /// Wall geometry position of wall `w` for a point: the point in the wall's own frame.
+    #[inline]
+    pub fn wall_local(&self, w: usize, p: DVec3) -> DVec3 {
+        p - self.walls[w].displacement
+    }
+}

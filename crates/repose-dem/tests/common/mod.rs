@@ -1,0 +1,114 @@
+//! Small builders shared by the validation tests (no case files: the engine is tested alone).
+#![allow(dead_code)]
+
+use repose_dem::contact::ContactModel;
+use repose_dem::glam::{DQuat, DVec3};
+use repose_dem::ids::{MaterialId, ShapeId};
+use repose_dem::material::{Interaction, Material, PairTable};
+use repose_dem::shape::Shape;
+use repose_dem::stepper::{Simulation, StepSettings};
+use repose_dem::walls::{Plane, WallGeometry};
+use repose_dem::world::{BodyState, Wall, World};
+
+pub fn material(name: &str, density: f64, e: f64, nu: f64) -> Material {
+    Material {
+        name: name.into(),
+        density,
+        young_modulus: e,
+        poisson_ratio: nu,
+    }
+}
+
+/// A world with one particle material (id 0) and one wall material (id 1).
+pub fn world(
+    particle: Material,
+    wall: Material,
+    pp: Interaction,
+    pw: Interaction,
+    radii: &[f64],
+    model: ContactModel,
+    gravity: DVec3,
+) -> World {
+    let mut pairs = PairTable::new(2);
+    let allow_pull = model.attractive_damping;
+    pairs.set(
+        MaterialId(0),
+        MaterialId(0),
+        &particle,
+        &particle,
+        &pp,
+        allow_pull,
+    );
+    pairs.set(
+        MaterialId(0),
+        MaterialId(1),
+        &particle,
+        &wall,
+        &pw,
+        allow_pull,
+    );
+    pairs.set(MaterialId(1), MaterialId(1), &wall, &wall, &pw, allow_pull);
+    let shapes = radii
+        .iter()
+        .enumerate()
+        .map(|(k, &r)| Shape::sphere(format!("ball{k}"), r))
+        .collect();
+    World::new(vec![particle, wall], pairs, shapes, model, gravity)
+}
+
+pub fn interaction(e: f64, mu: f64, mu_r: f64) -> Interaction {
+    Interaction {
+        restitution: e,
+        sliding_friction: mu,
+        rolling_friction: mu_r,
+    }
+}
+
+pub fn add_sphere(w: &mut World, shape: u32, x: DVec3, v: DVec3, omega: DVec3) -> usize {
+    w.add_body(
+        ShapeId(shape),
+        MaterialId(0),
+        BodyState {
+            position: x,
+            velocity: v,
+            omega,
+            orientation: DQuat::IDENTITY,
+        },
+        None,
+    )
+    .0 as usize
+}
+
+pub fn plane_geometry(point: DVec3, normal: DVec3) -> WallGeometry {
+    WallGeometry::Plane(Plane::new(point, normal).expect("valid plane"))
+}
+
+pub fn add_wall(w: &mut World, name: &str, geometry: WallGeometry) {
+    w.walls.push(Wall {
+        name: name.into(),
+        material: MaterialId(1),
+        geometry,
+        velocity: DVec3::ZERO,
+        displacement: DVec3::ZERO,
+        removal: None,
+        active: true,
+        removed_at: None,
+    });
+}
+
+pub fn simulation(world: World, dt: f64, skin: f64) -> Simulation {
+    Simulation::new(
+        world,
+        StepSettings {
+            time_step: dt,
+            skin,
+            max_overlap_fraction: 0.5,
+            check_every: 100,
+        },
+    )
+}
+
+/// Relative error |a/b − 1|.
+pub fn rel(a: f64, b: f64) -> f64 {
+    (a / b - 1.0).abs()
+}
