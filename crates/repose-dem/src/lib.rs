@@ -5,6 +5,7 @@
 //! primitives or triangle meshes ([`walls`]). No files, no configuration formats: the case crate
 //! builds worlds from case files.
 
+pub mod body;
 pub mod contact;
 pub mod health;
 pub mod ids;
