@@ -133,7 +133,7 @@ mod tests {
 
     #[test]
     fn edem_damping_ratio_known_value() {
-        // β(e = 0.5) = ln 0.5 / sqrt(ln² 0.5 + π²) = −0.215545
-        assert!((damping_ratio_edem(0.5) - 0.215_545_3).abs() < 1e-6);
+        // β(e = 0.5) = ln 0.5 / sqrt(ln² 0.5 + π²) = −0.2154538
+        assert!((damping_ratio_edem(0.5) - 0.215_453_8).abs() < 1e-6);
     }
 }
