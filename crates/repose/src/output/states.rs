@@ -1,0 +1,206 @@
+//! The `states.csv` contract: one row per particle (body, not sphere) per output time.
+//!
+//! ```text
+//! t,id,x,y,z,vx,vy,vz,wx,wy,wz,qw,qx,qy,qz
+//! ```
+//!
+//! `t` is the time [s], `id` the particle id, `x y z` the body's centre of mass [m], `vx vy vz`
+//! its velocity [m/s], `wx wy wz` its angular velocity [rad/s] and `qw qx qy qz` its orientation
+//! as a unit quaternion (scalar first). Numbers use Rust's shortest round-trip decimal form
+//! (plain `{}`: no exponent, so tiny or huge values can be long), which parses back to exactly the
+//! same `f64` in Rust, Python, NumPy or pandas; non-finite values appear as `NaN`, `inf`, `-inf`.
+//! Rows of one output time are contiguous and in the order given.
+//!
+//! The file is streamed through a buffer: call [`StatesWriter::flush`] at checkpoints and at the
+//! end (dropping the writer flushes too, but ignores errors). A run killed mid-write can leave a
+//! last line without its newline; readers should drop such a line.
+
+use std::fs::File;
+use std::io::{self, BufWriter, Write};
+use std::path::Path;
+
+use glam::{DQuat, DVec3};
+
+use super::{BUF_CAPACITY, invalid_input};
+
+/// The exact header line of `states.csv` (without the newline).
+pub const STATES_HEADER: &str = "t,id,x,y,z,vx,vy,vz,wx,wy,wz,qw,qx,qy,qz";
+
+/// Writes `states.csv`.
+#[derive(Debug)]
+pub struct StatesWriter {
+    out: BufWriter<File>,
+    rows: u64,
+}
+
+impl StatesWriter {
+    /// Creates (or truncates) the file at `path` and writes the header line.
+    pub fn create(path: impl AsRef<Path>) -> io::Result<Self> {
+        let mut out = BufWriter::with_capacity(BUF_CAPACITY, File::create(path)?);
+        writeln!(out, "{STATES_HEADER}")?;
+        Ok(StatesWriter { out, rows: 0 })
+    }
+
+    /// Appends one row per particle at time `t`. All slices must have the same length
+    /// (`InvalidInput` otherwise, with nothing written).
+    pub fn write(
+        &mut self,
+        t: f64,
+        ids: &[u32],
+        positions: &[DVec3],
+        velocities: &[DVec3],
+        angular_velocities: &[DVec3],
+        orientations: &[DQuat],
+    ) -> io::Result<()> {
+        let n = ids.len();
+        let lens = [
+            ("positions", positions.len()),
+            ("velocities", velocities.len()),
+            ("angular_velocities", angular_velocities.len()),
+            ("orientations", orientations.len()),
+        ];
+        for (name, len) in lens {
+            if len != n {
+                return Err(invalid_input(format!(
+                    "states: {name} has {len} entries, ids has {n}"
+                )));
+            }
+        }
+        let w = &mut self.out;
+        for i in 0..n {
+            let (p, v, o, q) = (
+                positions[i],
+                velocities[i],
+                angular_velocities[i],
+                orientations[i],
+            );
+            writeln!(
+                w,
+                "{t},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                ids[i], p.x, p.y, p.z, v.x, v.y, v.z, o.x, o.y, o.z, q.w, q.x, q.y, q.z
+            )?;
+        }
+        self.rows += n as u64;
+        Ok(())
+    }
+
+    /// Number of data rows written so far (the header not counted).
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// Flushes buffered rows to the file.
+    pub fn flush(&mut self) -> io::Result<()> {
+        self.out.flush()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::output::test_util::temp_dir;
+
+    /// Values whose decimal forms are awkward: the round trip must still be bit-exact.
+    const TRICKY: [f64; 12] = [
+        0.1 + 0.2,
+        1.0 / 3.0,
+        -0.0,
+        5e-324,
+        2.2250738585072014e-308,
+        1e-300,
+        f64::MAX,
+        f64::MIN_POSITIVE,
+        -123456.789e10,
+        std::f64::consts::PI,
+        9007199254740993.0,
+        1e21,
+    ];
+
+    fn tricky(i: usize) -> f64 {
+        TRICKY[i % TRICKY.len()]
+    }
+
+    #[test]
+    fn header_and_bit_exact_round_trip() {
+        let dir = temp_dir("states");
+        let path = dir.join("states.csv");
+        let mut w = StatesWriter::create(&path).unwrap();
+        let times = [0.0, 0.1 + 0.2, 1e-7 * 3.0];
+        let n = 4;
+        let mut expected: Vec<Vec<f64>> = Vec::new();
+        for (k, &t) in times.iter().enumerate() {
+            let ids: Vec<u32> = (0..n as u32).map(|i| i * 1000 + u32::MAX / 2).collect();
+            let v3 = |o: usize| -> Vec<DVec3> {
+                (0..n)
+                    .map(|i| {
+                        let j = i + k + o;
+                        DVec3::new(tricky(j), -tricky(j + 1), tricky(j + 2))
+                    })
+                    .collect()
+            };
+            let (p, v, om) = (v3(0), v3(3), v3(6));
+            let q: Vec<DQuat> = (0..n)
+                .map(|i| {
+                    let axis = DVec3::new(1.0, 2.0, tricky(i + k) % 5.0 + 0.5).normalize();
+                    DQuat::from_axis_angle(axis, 0.7 * i as f64 + 0.1)
+                })
+                .collect();
+            w.write(t, &ids, &p, &v, &om, &q).unwrap();
+            for i in 0..n {
+                let mut row = vec![t, ids[i] as f64];
+                row.extend(p[i].to_array());
+                row.extend(v[i].to_array());
+                row.extend(om[i].to_array());
+                row.extend([q[i].w, q[i].x, q[i].y, q[i].z]);
+                expected.push(row);
+            }
+        }
+        assert_eq!(w.rows(), (n * times.len()) as u64);
+        w.flush().unwrap();
+        drop(w);
+
+        let text = std::fs::read_to_string(&path).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some(STATES_HEADER));
+        assert!(text.starts_with("t,id,x,y,z,vx,vy,vz,wx,wy,wz,qw,qx,qy,qz\n"));
+        let rows: Vec<&str> = lines.collect();
+        assert_eq!(rows.len(), expected.len());
+        for (line, want) in rows.iter().zip(&expected) {
+            let fields: Vec<&str> = line.split(',').collect();
+            assert_eq!(fields.len(), 15, "{line}");
+            assert!(
+                !line.contains('e') && !line.contains('E'),
+                "no exponent: {line}"
+            );
+            let id: u32 = fields[1].parse().unwrap();
+            assert_eq!(id as f64, want[1]);
+            for (k, (f, w)) in fields.iter().zip(want).enumerate() {
+                if k == 1 {
+                    continue;
+                }
+                let got: f64 = f.parse().unwrap();
+                assert_eq!(got.to_bits(), w.to_bits(), "column {k}: {f} vs {w}");
+            }
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn mismatched_lengths_write_nothing() {
+        let dir = temp_dir("states-mismatch");
+        let path = dir.join("states.csv");
+        let mut w = StatesWriter::create(&path).unwrap();
+        let one = [DVec3::ONE];
+        let err = w
+            .write(0.0, &[1, 2], &one, &one, &one, &[DQuat::IDENTITY])
+            .unwrap_err();
+        assert_eq!(err.kind(), io::ErrorKind::InvalidInput);
+        w.write(0.0, &[], &[], &[], &[], &[]).unwrap();
+        assert_eq!(w.rows(), 0);
+        w.flush().unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(text, format!("{STATES_HEADER}\n"));
+        assert!(StatesWriter::create(dir.join("missing/states.csv")).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
