@@ -1,0 +1,191 @@
+//! Tier-1/contract checks on many bodies: energy conservation of elastic frictionless collisions,
+//! and bitwise determinism across thread counts.
+
+mod common;
+use common::*;
+use repose_dem::contact::{ContactModel, Rolling};
+use repose_dem::glam::DVec3;
+use repose_dem::stepper::Simulation;
+
+/// A deterministic pseudo-random sequence (64-bit LCG, Knuth MMIX constants) for test set-ups.
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn box_walls(w: &mut repose_dem::world::World, half: f64) {
+    for (k, n) in [
+        DVec3::X,
+        DVec3::Y,
+        DVec3::Z,
+        -DVec3::X,
+        -DVec3::Y,
+        -DVec3::Z,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        add_wall(w, &format!("side{k}"), plane_geometry(-n * half, n));
+    }
+}
+
+/// Hertz elastic energy `(8/15)E*√R*·δ^{5/2}` of every overlapping pair and sphere–wall contact
+/// (validation.md §2).
+fn elastic_energy(sim: &Simulation) -> f64 {
+    let w = &sim.world;
+    let s = &w.spheres;
+    let mut e = 0.0;
+    for c in &sim.neighbors.pairs {
+        let (i, j) = (c.i as usize, c.j as usize);
+        let d = s.radius[i] + s.radius[j] - (s.position[i] - s.position[j]).length();
+        if d > 0.0 {
+            let p = w.pairs.get(s.material[i], s.material[j]);
+            let r = s.radius[i] * s.radius[j] / (s.radius[i] + s.radius[j]);
+            e += 8.0 / 15.0 * p.effective_young_modulus * r.sqrt() * d.powf(2.5);
+        }
+    }
+    for c in &sim.neighbors.walls {
+        let i = c.sphere as usize;
+        let wall = &w.walls[c.wall as usize];
+        if let Some(t) = wall.geometry.touch(c.feature, s.position[i], s.radius[i]) {
+            let p = w.pairs.get(s.material[i], wall.material.0);
+            e += 8.0 / 15.0 * p.effective_young_modulus * s.radius[i].sqrt() * t.overlap.powf(2.5);
+        }
+    }
+    e
+}
+
+/// Elastic (e = 1), frictionless spheres in a closed box: kinetic plus elastic energy is
+/// conserved to 0.1 % over many impacts (velocity Verlet is symplectic; the tolerance).
+#[test]
+fn elastic_collisions_conserve_energy() {
+    let r = 2e-3;
+    let p = material("glass", 2500.0, 1e8, 0.25);
+    let model = ContactModel {
+        rolling: Rolling::None,
+        ..ContactModel::default()
+    };
+    let mut w = world(
+        p.clone(),
+        p,
+        interaction(1.0, 0.0, 0.0),
+        interaction(1.0, 0.0, 0.0),
+        &[r],
+        model,
+        DVec3::ZERO,
+    );
+    let half = 0.02;
+    let mut rng = Lcg(7);
+    // 5 × 5 × 5 lattice with random velocities.
+    for a in 0..5 {
+        for b in 0..5 {
+            for c in 0..5 {
+                let x = DVec3::new(a as f64, b as f64, c as f64) * 0.008 - DVec3::splat(0.016);
+                let v = DVec3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5) * 2.0;
+                add_sphere(&mut w, 0, x, v, DVec3::ZERO);
+            }
+        }
+    }
+    box_walls(&mut w, half);
+    let mut sim = simulation(w, 1e-6, 0.2 * r);
+    sim.step().unwrap();
+    let e0 = sim.world.kinetic_energy() + elastic_energy(&sim);
+    let mut impacts = 0usize;
+    let mut touching_before = 0usize;
+    for _ in 0..40_000 {
+        sim.step().unwrap();
+        let touching = sim
+            .neighbors
+            .pairs
+            .iter()
+            .filter(|c| c.force != DVec3::ZERO)
+            .count()
+            + sim
+                .neighbors
+                .walls
+                .iter()
+                .filter(|c| c.force != DVec3::ZERO)
+                .count();
+        impacts += touching.saturating_sub(touching_before);
+        touching_before = touching;
+    }
+    let e1 = sim.world.kinetic_energy() + elastic_energy(&sim);
+    assert!(impacts > 500, "only {impacts} impacts");
+    assert!(
+        rel(e1, e0) < 1e-3,
+        "energy {e0} -> {e1} over {impacts} impacts"
+    );
+}
+
+/// Frictional spheres poured into a box with rolling friction, run for a while on 1, 2 and 3
+/// threads: every position and velocity is bitwise identical (STYLE.md: contact-indexed buffers
+/// reduced in a fixed order).
+#[test]
+fn results_do_not_depend_on_thread_count() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let r = 3e-3;
+            let p = material("pellet", 1227.0, 7.333e7, 0.3);
+            let steel = material("steel", 7800.0, 2e11, 0.3);
+            let mut w = world(
+                p,
+                steel,
+                interaction(0.62, 0.49, 0.02),
+                interaction(0.5, 0.2, 0.02),
+                &[r, 0.8 * r],
+                ContactModel::default(),
+                DVec3::new(0.0, 0.0, -9.81),
+            );
+            let mut rng = Lcg(11);
+            for a in 0..12 {
+                for b in 0..12 {
+                    for c in 0..20 {
+                        let x = DVec3::new(a as f64, b as f64, c as f64) * 0.0065
+                            - DVec3::new(0.036, 0.036, 0.0)
+                            + DVec3::new(rng.next(), rng.next(), rng.next()) * 1e-4;
+                        let v = DVec3::new(rng.next() - 0.5, rng.next() - 0.5, 0.0);
+                        add_sphere(
+                            &mut w,
+                            (a + b + c) % 2,
+                            x + DVec3::Z * 0.005,
+                            v,
+                            DVec3::ZERO,
+                        );
+                    }
+                }
+            }
+            // An open-topped box: floor at z = 0 and four sides at ±45 mm.
+            add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
+            for n in [DVec3::X, DVec3::Y, -DVec3::X, -DVec3::Y] {
+                add_wall(&mut w, "side", plane_geometry(-n * 0.045, n));
+            }
+            let mut sim = simulation(w, 1e-5, 3e-4);
+            for _ in 0..3000 {
+                sim.step().unwrap();
+            }
+            (
+                sim.world.bodies.position.clone(),
+                sim.world.bodies.velocity.clone(),
+                sim.world.bodies.omega.clone(),
+            )
+        })
+    };
+    let one = run(1);
+    for threads in [2, 3] {
+        let other = run(threads);
+        assert!(
+            one == other,
+            "results differ between 1 and {threads} threads"
+        );
+    }
+}
