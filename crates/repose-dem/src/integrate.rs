@@ -14,35 +14,58 @@ use glam::{DQuat, DVec3};
 
 /// Angular velocity (world frame) from the angular momentum `l` (world frame) [rad/s].
 #[inline]
-pub fn angular_velocity(q: DQuat, inertia: DVec3, l: DVec3) -> DVec3 {
-    q * ((q.conjugate() * l) / inertia)
+pub fn angular_velocity(q: DQuat, inverse_inertia: DVec3, l: DVec3, isotropic: bool) -> DVec3 {
+    if isotropic {
+        l * inverse_inertia.x
+    } else {
+        q * ((q.conjugate() * l) * inverse_inertia)
+    }
+}
+
+/// The unit quaternion of a rotation by `angle` [rad] about the unit `axis`; a Taylor series for
+/// small angles (error below 1e-17 for |angle| < 0.02) avoids the cost of `sin` and `cos`.
+#[inline]
+fn axis_angle(axis: DVec3, angle: f64) -> DQuat {
+    let h = 0.5 * angle;
+    let (s, c) = if h.abs() < 0.01 {
+        let h2 = h * h;
+        (
+            // sin h = h(1 − h²/6(1 − h²/20(1 − h²/42))), cos h = 1 − h²/2(1 − h²/12(1 − h²/30)),
+            // written with reciprocals (a division costs several multiplications).
+            h * (1.0 - h2 * (1.0 / 6.0) * (1.0 - h2 * (1.0 / 20.0) * (1.0 - h2 * (1.0 / 42.0)))),
+            1.0 - h2 * 0.5 * (1.0 - h2 * (1.0 / 12.0) * (1.0 - h2 * (1.0 / 30.0))),
+        )
+    } else {
+        h.sin_cos()
+    };
+    DQuat::from_xyzw(axis.x * s, axis.y * s, axis.z * s, c)
 }
 
 /// Advances orientation `q` over `h` [s] under torque-free motion with angular momentum `l`
-/// (world frame), principal moments `inertia` [kg·m²]. Returns the new orientation.
+/// (world frame), inverse principal moments `inverse_inertia` [1/(kg·m²)]. Returns the new
+/// orientation.
 #[inline]
-pub fn rotate(q: DQuat, inertia: DVec3, l: DVec3, h: f64, isotropic: bool) -> DQuat {
+pub fn rotate(q: DQuat, inverse_inertia: DVec3, l: DVec3, h: f64, isotropic: bool) -> DQuat {
     if isotropic {
-        let w = l / inertia.x;
-        let angle = w.length() * h;
-        if angle == 0.0 {
+        let l_len = l.length();
+        if l_len == 0.0 {
             return q;
         }
-        return (DQuat::from_axis_angle(w / w.length(), angle) * q).normalize();
+        return (axis_angle(l * (1.0 / l_len), l_len * inverse_inertia.x * h) * q).normalize();
     }
     let mut q = q;
     let mut lb = q.conjugate() * l;
     let sub = |axis: usize, h: f64, q: &mut DQuat, lb: &mut DVec3| {
         let (i, e) = match axis {
-            0 => (inertia.x, DVec3::X),
-            1 => (inertia.y, DVec3::Y),
-            _ => (inertia.z, DVec3::Z),
+            0 => (inverse_inertia.x, DVec3::X),
+            1 => (inverse_inertia.y, DVec3::Y),
+            _ => (inverse_inertia.z, DVec3::Z),
         };
-        let angle = lb.dot(e) / i * h;
+        let angle = lb.dot(e) * i * h;
         if angle == 0.0 {
             return;
         }
-        let r = DQuat::from_axis_angle(e, angle);
+        let r = axis_angle(e, angle);
         // The body turns by +angle about its axis; in the body frame L turns by −angle.
         *q *= r;
         *lb = r.conjugate() * *lb;
@@ -75,7 +98,7 @@ mod tests {
         let e0 = energy(q0, inertia, l);
         let mut q = q0;
         for _ in 0..100_000 {
-            q = rotate(q, inertia, l, 1e-3, false);
+            q = rotate(q, 1.0 / inertia, l, 1e-3, false);
         }
         let e1 = energy(q, inertia, l);
         assert!(
@@ -97,10 +120,19 @@ mod tests {
         let mut q = DQuat::IDENTITY;
         let mut min_dot = 1.0f64;
         for _ in 0..200_000 {
-            q = rotate(q, inertia, l, 1e-3, false);
+            q = rotate(q, 1.0 / inertia, l, 1e-3, false);
             min_dot = min_dot.min((q * DVec3::Y).dot(DVec3::Y));
         }
         assert!(min_dot < -0.9, "body y axis never flipped: {min_dot}");
+    }
+
+    #[test]
+    fn small_angle_series_matches_sin_cos() {
+        for angle in [1e-9, 1e-4, 0.005, 0.0199, 0.021, 0.5] {
+            let a = axis_angle(DVec3::Z, angle);
+            let b = DQuat::from_axis_angle(DVec3::Z, angle);
+            assert!((a.z - b.z).abs() < 1e-17 && (a.w - b.w).abs() < 1e-16, "{angle}");
+        }
     }
 
     #[test]

@@ -3,6 +3,8 @@
 //! then `check_health`. Contact results go into contact-indexed buffers in parallel and are reduced
 //! per sphere and per body in a fixed order, so results are bitwise identical for any thread count.
 
+use std::time::Instant;
+
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -29,6 +31,35 @@ pub struct StepSettings {
     pub check_every: u64,
 }
 
+/// Wall-clock time spent in each stage of the step, accumulated over the run [s].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimes {
+    pub integrate: f64,
+    pub update_spheres: f64,
+    pub neighbor_check: f64,
+    pub neighbor_build: f64,
+    pub pair_forces: f64,
+    pub wall_forces: f64,
+    pub reduce: f64,
+    pub other: f64,
+}
+
+impl StageTimes {
+    /// Stage names and times, in step order.
+    pub fn entries(&self) -> [(&'static str, f64); 8] {
+        [
+            ("integrate", self.integrate),
+            ("update_spheres", self.update_spheres),
+            ("neighbor_check", self.neighbor_check),
+            ("neighbor_build", self.neighbor_build),
+            ("pair_forces", self.pair_forces),
+            ("wall_forces", self.wall_forces),
+            ("reduce", self.reduce),
+            ("other", self.other),
+        ]
+    }
+}
+
 /// A running simulation: the world plus the neighbour lists and settings.
 #[derive(Debug)]
 pub struct Simulation {
@@ -39,6 +70,8 @@ pub struct Simulation {
     pub max_overlap_fraction: f64,
     /// Total force on each wall in the last step [N].
     pub wall_forces: Vec<DVec3>,
+    /// Time per stage, accumulated.
+    pub stage_times: StageTimes,
     forces_ready: bool,
 }
 
@@ -52,6 +85,7 @@ impl Simulation {
             settings,
             max_overlap_fraction: 0.0,
             wall_forces: vec![DVec3::ZERO; nw],
+            stage_times: StageTimes::default(),
             forces_ready: false,
         }
     }
@@ -71,18 +105,41 @@ impl Simulation {
             self.forces_ready = true;
         }
         let dt = self.settings.time_step;
+        let mut clock = Instant::now();
+        let mut lap = |slot: &mut f64| {
+            let now = Instant::now();
+            *slot += (now - clock).as_secs_f64();
+            clock = now;
+        };
+        let mut times = self.stage_times;
         self.integrate_first_half(dt);
         self.move_walls(dt);
+        lap(&mut times.integrate);
         self.update_spheres();
-        self.update_neighbors();
-        self.compute_contact_forces();
+        lap(&mut times.update_spheres);
+        let rebuild = self.neighbors.needs_rebuild(&self.world);
+        lap(&mut times.neighbor_check);
+        if rebuild {
+            self.rebuild_neighbors();
+            lap(&mut times.neighbor_build);
+        }
+        self.compute_pair_forces();
+        lap(&mut times.pair_forces);
+        self.compute_wall_forces();
+        lap(&mut times.wall_forces);
+        self.reduce_forces();
+        lap(&mut times.reduce);
         self.integrate_second_half(dt);
+        lap(&mut times.integrate);
         self.world.time += dt;
         self.world.step += 1;
         if self.world.step.is_multiple_of(self.settings.check_every) {
             self.remove_walls();
         }
-        self.check_health()
+        let health = self.check_health();
+        lap(&mut times.other);
+        self.stage_times = times;
+        health
     }
 
     /// Positions, orientations and half-step velocities: `v += F/m·dt/2`, `L += τ·dt/2`,
@@ -98,19 +155,18 @@ impl Simulation {
             b.omega.par_iter_mut(),
             b.force.par_iter(),
             b.torque.par_iter(),
-            b.mass.par_iter(),
-            b.inertia.par_iter(),
+            b.inverse_mass.par_iter(),
+            b.inverse_inertia.par_iter(),
         )
             .into_par_iter()
             .with_min_len(1024)
-            .for_each(|(x, v, q, l, w, f, t, m, inertia)| {
-                *v += *f / *m * half;
+            .for_each(|(x, v, q, l, w, f, t, inv_m, inv_i)| {
+                *v += *f * (*inv_m * half);
                 *l += *t * half;
                 *x += *v * dt;
-                let iso = (inertia.x - inertia.y).abs() <= 1e-12 * inertia.x
-                    && (inertia.x - inertia.z).abs() <= 1e-12 * inertia.x;
-                *q = integrate::rotate(*q, *inertia, *l, dt, iso);
-                *w = integrate::angular_velocity(*q, *inertia, *l);
+                let iso = is_isotropic(*inv_i);
+                *q = integrate::rotate(*q, *inv_i, *l, dt, iso);
+                *w = integrate::angular_velocity(*q, *inv_i, *l, iso);
             });
     }
 
@@ -125,15 +181,15 @@ impl Simulation {
             b.orientation.par_iter(),
             b.force.par_iter(),
             b.torque.par_iter(),
-            b.mass.par_iter(),
-            b.inertia.par_iter(),
+            b.inverse_mass.par_iter(),
+            b.inverse_inertia.par_iter(),
         )
             .into_par_iter()
             .with_min_len(1024)
-            .for_each(|(v, l, w, q, f, t, m, inertia)| {
-                *v += *f / *m * half;
+            .for_each(|(v, l, w, q, f, t, inv_m, inv_i)| {
+                *v += *f * (*inv_m * half);
                 *l += *t * half;
-                *w = integrate::angular_velocity(*q, *inertia, *l);
+                *w = integrate::angular_velocity(*q, *inv_i, *l, is_isotropic(*inv_i));
             });
     }
 
@@ -213,19 +269,29 @@ impl Simulation {
 
     fn update_neighbors(&mut self) {
         if self.neighbors.needs_rebuild(&self.world) {
-            self.neighbors.rebuild(&self.world);
-            if self.wall_forces.len() != self.world.walls.len() {
-                self.wall_forces = vec![DVec3::ZERO; self.world.walls.len()];
-            }
+            self.rebuild_neighbors();
+        }
+    }
+
+    fn rebuild_neighbors(&mut self) {
+        self.neighbors.rebuild(&self.world);
+        if self.wall_forces.len() != self.world.walls.len() {
+            self.wall_forces = vec![DVec3::ZERO; self.world.walls.len()];
         }
     }
 
     /// All contact forces, then per-sphere and per-body sums (with gravity).
     fn compute_contact_forces(&mut self) {
+        self.compute_pair_forces();
+        self.compute_wall_forces();
+        self.reduce_forces();
+    }
+
+    /// Particle–particle contacts, into the pair buffer.
+    fn compute_pair_forces(&mut self) {
         let dt = self.settings.time_step;
         let world = &self.world;
         let model = world.model;
-        let s = &world.spheres;
         let max_pair = self
             .neighbors
             .pairs
@@ -238,7 +304,15 @@ impl Simulation {
                 worst
             })
             .reduce(|| 0.0, f64::max);
+        self.max_overlap_fraction = max_pair;
+    }
 
+    /// Sphere–wall contacts, into the wall-contact buffer.
+    fn compute_wall_forces(&mut self) {
+        let dt = self.settings.time_step;
+        let world = &self.world;
+        let model = world.model;
+        let s = &world.spheres;
         let walls = &world.walls;
         let max_wall = self
             .neighbors
@@ -301,8 +375,11 @@ impl Simulation {
                 worst
             })
             .reduce(|| 0.0, f64::max);
-        self.max_overlap_fraction = max_pair.max(max_wall);
+        self.max_overlap_fraction = self.max_overlap_fraction.max(max_wall);
+    }
 
+    /// Per-sphere and per-body sums of the contact buffers, plus gravity.
+    fn reduce_forces(&mut self) {
         // Per-sphere sums in adjacency order.
         let nl = &self.neighbors;
         let s = &mut self.world.spheres;
@@ -378,6 +455,13 @@ impl Simulation {
         }
         crate::health::check(&self.world, &self.neighbors, limit, check_nan)
     }
+}
+
+/// Whether the principal moments are equal (a sphere), so that ω = L/I in any frame.
+#[inline]
+fn is_isotropic(inverse_inertia: DVec3) -> bool {
+    let i = inverse_inertia;
+    (i.x - i.y).abs() <= 1e-12 * i.x && (i.x - i.z).abs() <= 1e-12 * i.x
 }
 
 const NO_TOUCH: WallTouch = WallTouch {

@@ -66,6 +66,10 @@ pub struct Bodies {
     pub mass: Vec<f64>,
     /// Principal moments of inertia [kg·m²].
     pub inertia: Vec<DVec3>,
+    /// 1 / mass [1/kg].
+    pub inverse_mass: Vec<f64>,
+    /// 1 / principal moments [1/(kg·m²)].
+    pub inverse_inertia: Vec<DVec3>,
     /// Index of the first sphere.
     pub first_sphere: Vec<u32>,
     /// Number of spheres.
@@ -90,12 +94,6 @@ impl Bodies {
     /// Whether there are none.
     pub fn is_empty(&self) -> bool {
         self.position.is_empty()
-    }
-    /// Whether body `b` has isotropic inertia (a sphere), so ω = L/I in any frame.
-    #[inline]
-    pub fn is_isotropic(&self, b: usize) -> bool {
-        let i = self.inertia[b];
-        (i.x - i.y).abs() <= 1e-12 * i.x && (i.x - i.z).abs() <= 1e-12 * i.x
     }
 }
 
@@ -219,6 +217,8 @@ impl World {
         bodies.omega.push(state.omega);
         bodies.mass.push(mass);
         bodies.inertia.push(inertia);
+        bodies.inverse_mass.push(1.0 / mass);
+        bodies.inverse_inertia.push(1.0 / inertia);
         bodies.first_sphere.push(self.spheres.len() as u32);
         bodies.sphere_count.push(s.spheres.len() as u32);
         bodies.shape.push(shape.0);
@@ -285,6 +285,8 @@ impl World {
         retain(&mut b.omega, &keep_body);
         retain(&mut b.mass, &keep_body);
         retain(&mut b.inertia, &keep_body);
+        retain(&mut b.inverse_mass, &keep_body);
+        retain(&mut b.inverse_inertia, &keep_body);
         retain(&mut b.sphere_count, &keep_body);
         retain(&mut b.shape, &keep_body);
         retain(&mut b.material, &keep_body);
