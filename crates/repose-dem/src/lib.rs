@@ -1,1 +1,3 @@
+//! The repose DEM engine.
 
+pub mod walls;

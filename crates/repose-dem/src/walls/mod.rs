@@ -12,20 +12,72 @@
 //!
 //! Positions passed to the geometry are in the wall's own frame: the caller subtracts the wall's
 //! accumulated displacement first.
+//!
+//! Every constructor validates its input and returns a [`GeometryError`] instead of panicking.
 
+mod axisymmetric;
 mod cone;
 mod cylinder;
 mod disk;
+mod grid;
 mod mesh;
 mod plane;
+mod triangle;
+mod validate;
+
+#[cfg(test)]
+mod test_support;
 
 pub use cone::Cone;
 pub use cylinder::Cylinder;
 pub use disk::Disk;
 pub use mesh::TriMesh;
 pub use plane::Plane;
+pub use triangle::{closest_point_on_triangle, is_degenerate_triangle};
 
 use glam::DVec3;
+
+/// Why a wall geometry could not be built from its input.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum GeometryError {
+    /// A coordinate or size is NaN or infinite.
+    #[error("the {what} must be finite, but it contains NaN or infinity")]
+    NotFinite { what: &'static str },
+    /// A direction (normal, axis) has zero length.
+    #[error("the {what} has zero length; give a non-zero direction")]
+    ZeroDirection { what: &'static str },
+    /// A size that must be strictly positive is zero or negative.
+    #[error("the {what} must be positive, but it is {value}")]
+    NotPositive { what: &'static str, value: f64 },
+    /// A size that may be zero is negative.
+    #[error("the {what} must not be negative, but it is {value}")]
+    Negative { what: &'static str, value: f64 },
+    /// A cone whose two radii are both zero is a line, not a surface.
+    #[error(
+        "a cone needs at least one non-zero radius, but both the bottom and the top radius are 0"
+    )]
+    ConeWithoutRadius,
+    /// A mesh without triangles.
+    #[error("the mesh has no triangles")]
+    EmptyMesh,
+    /// A mesh vertex is NaN or infinite.
+    #[error("vertex {vertex} of the mesh is not finite (NaN or infinity)")]
+    NonFiniteVertex { vertex: usize },
+    /// A triangle refers to a vertex that does not exist.
+    #[error(
+        "triangle {triangle} of the mesh refers to vertex {index}, but the mesh has only {vertices} vertices"
+    )]
+    VertexOutOfRange {
+        triangle: usize,
+        index: u32,
+        vertices: usize,
+    },
+    /// A triangle of zero area (coincident or collinear corners) has no normal.
+    #[error(
+        "triangle {triangle} of the mesh is degenerate: its corners coincide or lie on one line, so it has no area"
+    )]
+    DegenerateTriangle { triangle: usize },
+}
 
 /// Which side of a curved surface the particles live on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -98,16 +150,58 @@ impl WallGeometry {
         }
     }
 
-    /// Whether two touches of one sphere with two features of this wall are the same physical
-    /// contact (a sphere on the shared edge or vertex of two triangles of one smooth surface).
-    /// The stepper keeps only the first of such a group, so no double force arises.
+    /// Whether two touches of one sphere (of radius `radius` [m]) with two features of this wall are
+    /// the same physical contact, so that only one of them may give a force.
+    ///
+    /// The true contacts of a sphere with a surface are the local minima of the distance from its
+    /// centre. A per-triangle closest point that is not one is spurious; it arises where triangles
+    /// meet:
+    /// - the points coincide: the sphere rests on an edge or vertex shared by several triangles;
+    /// - one point lies on or behind the tangent plane of the other touch (the plane through its
+    ///   point, normal to its normal): a sphere over one face near a shared edge also reaches the
+    ///   neighbour's edge, which lies in the first face's plane (flat or convex join), or a face of a
+    ///   thin plate reaches the face on its far side. The touch behind is never the deeper one.
+    ///
+    /// Two faces of a concave crease both touch a sphere in front of each other's plane: they stay
+    /// distinct. The test is symmetric. Its blind spot: two coplanar triangles that do not share an
+    /// edge (a slot between them) count as one surface, so the shallower touch is dropped.
+    ///
+    /// Use [`WallGeometry::retain_distinct`], which keeps the deepest touch of each group.
     #[inline]
     pub fn same_contact(&self, a: &WallTouch, b: &WallTouch, radius: f64) -> bool {
-        (a.point - b.point).length_squared() <= (1e-9 * radius).powi(2)
+        // Tolerance: relative to the radius, plus the rounding of coordinates of this magnitude.
+        let scale = a.point.abs().max_element() + b.point.abs().max_element();
+        let tolerance = 1e-9 * radius + 64.0 * f64::EPSILON * scale;
+        let ab = b.point - a.point;
+        ab.length_squared() <= tolerance * tolerance
+            || ab.dot(a.normal) <= tolerance
+            || -ab.dot(b.normal) <= tolerance
+    }
+
+    /// Keeps in `touches` (feature id, touch) one touch per physical contact: the deepest of each
+    /// group of touches that [`WallGeometry::same_contact`] calls the same. The survivors are
+    /// ordered by decreasing overlap, ties by feature id, so the result does not depend on the input
+    /// order. Call it once per sphere and wall with all the touches of that sphere; it does not
+    /// allocate.
+    pub fn retain_distinct(&self, touches: &mut Vec<(u32, WallTouch)>, radius: f64) {
+        touches
+            .sort_unstable_by(|(fa, a), (fb, b)| b.overlap.total_cmp(&a.overlap).then(fa.cmp(fb)));
+        let mut kept = 0;
+        for i in 0..touches.len() {
+            let candidate = touches[i].1;
+            let duplicate = touches[..kept]
+                .iter()
+                .any(|(_, k)| self.same_contact(k, &candidate, radius));
+            if !duplicate {
+                touches.swap(kept, i);
+                kept += 1;
+            }
+        }
+        touches.truncate(kept);
     }
 
     /// The surface as triangles (for VTK/STL output), with `resolution` segments around curved
-    /// surfaces. Infinite planes are drawn as a square of half-width `extent` [m] around their point.
+    /// surfaces (at least 3). Infinite planes are drawn as a square of half-width `extent` [m] around their point.
     pub fn triangulate(&self, resolution: usize, extent: f64) -> (Vec<DVec3>, Vec<[u32; 3]>) {
         match self {
             WallGeometry::Plane(g) => g.triangulate(extent),
@@ -115,6 +209,119 @@ impl WallGeometry {
             WallGeometry::Cylinder(g) => g.triangulate(resolution),
             WallGeometry::Cone(g) => g.triangulate(resolution),
             WallGeometry::Mesh(m) => (m.vertices().to_vec(), m.triangles().to_vec()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::test_support::*;
+    use super::*;
+
+    fn touch(point: DVec3, normal: DVec3, overlap: f64) -> WallTouch {
+        WallTouch {
+            point,
+            normal,
+            overlap,
+        }
+    }
+
+    #[test]
+    fn same_contact_is_symmetric_and_keeps_crease_contacts_apart() {
+        let wall = WallGeometry::Plane(Plane::new(DVec3::ZERO, DVec3::Z).unwrap());
+        let floor = touch(DVec3::new(0.07, 0.3, 0.0), DVec3::Z, 0.01);
+        let side = touch(DVec3::new(0.0, 0.3, 0.09), DVec3::X, 0.03);
+        let edge = touch(
+            DVec3::new(0.0, 0.3, 0.0),
+            DVec3::new(0.07, 0.0, 0.09).normalize(),
+            0.1 - 0.07f64.hypot(0.09),
+        );
+        assert!(!wall.same_contact(&floor, &side, 0.1));
+        assert!(!wall.same_contact(&side, &floor, 0.1));
+        assert!(wall.same_contact(&floor, &edge, 0.1) && wall.same_contact(&edge, &floor, 0.1));
+        assert!(wall.same_contact(&side, &edge, 0.1) && wall.same_contact(&edge, &side, 0.1));
+        let mut rng = Lcg::new(13);
+        for _ in 0..1000 {
+            let a = touch(rng.point(DVec3::ZERO, DVec3::ONE), rng.direction(), 0.1);
+            let b = touch(rng.point(DVec3::ZERO, DVec3::ONE), rng.direction(), 0.1);
+            assert_eq!(
+                wall.same_contact(&a, &b, 0.1),
+                wall.same_contact(&b, &a, 0.1)
+            );
+        }
+    }
+
+    #[test]
+    fn retain_distinct_keeps_the_deepest_whatever_the_order() {
+        let wall = WallGeometry::Plane(Plane::new(DVec3::ZERO, DVec3::Z).unwrap());
+        let floor = touch(DVec3::new(0.07, 0.3, 0.0), DVec3::Z, 0.01);
+        let side = touch(DVec3::new(0.0, 0.3, 0.09), DVec3::X, 0.03);
+        let edge = touch(
+            DVec3::new(0.0, 0.3, 0.0),
+            DVec3::new(0.07, 0.0, 0.09).normalize(),
+            0.1 - 0.07f64.hypot(0.09),
+        );
+        let orders = [
+            [0, 1, 2],
+            [0, 2, 1],
+            [1, 0, 2],
+            [1, 2, 0],
+            [2, 0, 1],
+            [2, 1, 0],
+        ];
+        for order in orders {
+            let all = [(7, floor), (3, side), (5, edge)];
+            let mut touches: Vec<_> = order.iter().map(|&i| all[i]).collect();
+            wall.retain_distinct(&mut touches, 0.1);
+            assert_eq!(touches, vec![(3, side), (7, floor)]);
+        }
+    }
+
+    #[test]
+    fn every_geometry_dispatches() {
+        let walls = [
+            WallGeometry::Plane(Plane::new(DVec3::ZERO, DVec3::Z).unwrap()),
+            WallGeometry::Disk(Disk::new(DVec3::ZERO, DVec3::Z, 1.0).unwrap()),
+            WallGeometry::Cylinder(
+                Cylinder::new(DVec3::new(-1.0, 0.0, -1.0), DVec3::X, 1.0, 2.0, Side::Outer)
+                    .unwrap(),
+            ),
+            WallGeometry::Cone(
+                Cone::new(
+                    DVec3::new(0.0, 0.0, -1.0),
+                    DVec3::Z,
+                    1.0,
+                    0.0,
+                    1.0,
+                    Side::Outer,
+                )
+                .unwrap(),
+            ),
+            WallGeometry::Mesh(
+                TriMesh::new(
+                    vec![
+                        DVec3::new(-1.0, -1.0, 0.0),
+                        DVec3::new(2.0, -1.0, 0.0),
+                        DVec3::Y,
+                    ],
+                    vec![[0, 1, 2]],
+                )
+                .unwrap(),
+            ),
+        ];
+        // Every wall has the origin on its surface with normal +z.
+        for wall in &walls {
+            let mut features = Vec::new();
+            wall.near_features(DVec3::new(0.0, 0.0, 0.01), 0.02, &mut features);
+            assert_eq!(features, vec![0], "{wall:?}");
+            let t = wall.touch(0, DVec3::new(0.0, 0.0, 0.01), 0.02).unwrap();
+            assert_close(t.overlap, 0.01, 0.1, &format!("overlap {wall:?}"));
+            assert_close_vec(t.normal, DVec3::Z, 1.0, "normal");
+            features.clear();
+            wall.near_features(DVec3::new(0.0, 0.0, 0.5), 0.02, &mut features);
+            assert!(features.is_empty(), "{wall:?}");
+            let (v, t) = wall.triangulate(8, 1.0);
+            assert_valid_triangulation(&v, &t);
         }
     }
 }
