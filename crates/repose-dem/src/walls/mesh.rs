@@ -8,6 +8,10 @@ use super::grid::BoxGrid;
 use super::triangle::{closest_point_on_triangle, is_degenerate_triangle};
 use super::{GeometryError, WallTouch};
 
+/// The sizes a mesh triangle may have (its largest edge component) [m]: the closest-point
+/// computation multiplies four lengths, which must neither overflow nor underflow.
+pub(super) const TRIANGLE_SIZES: std::ops::RangeInclusive<f64> = 1e-60..=1e60;
+
 /// A two-sided triangle mesh. Each triangle is one feature: the contact with it is at the
 /// triangle's closest point to the sphere centre ([`closest_point_on_triangle`], Ericson §5.1.5),
 /// with the normal from that point to the centre, so faces, edges and vertices are handled alike;
@@ -32,8 +36,9 @@ pub struct TriMesh {
 
 impl TriMesh {
     /// The mesh of `triangles` (corner indices into `vertices` [m]). Refuses an empty mesh,
-    /// non-finite vertices, indices out of range and degenerate (zero-area) triangles. Vertices
-    /// that no triangle uses are allowed.
+    /// non-finite vertices, indices out of range, degenerate (zero-area) triangles and triangles
+    /// whose size is outside 1e-60 m to 1e60 m. Vertices that no triangle uses are
+    /// allowed.
     pub fn new(vertices: Vec<DVec3>, triangles: Vec<[u32; 3]>) -> Result<Self, GeometryError> {
         if triangles.is_empty() {
             return Err(GeometryError::EmptyMesh);
@@ -57,6 +62,15 @@ impl TriMesh {
             let [a, b, c] = points;
             if is_degenerate_triangle(a, b, c) {
                 return Err(GeometryError::DegenerateTriangle { triangle });
+            }
+            // The largest edge component: within √3 of the longest edge, and it cannot overflow.
+            let size = (b - a)
+                .abs()
+                .max((c - a).abs())
+                .max((c - b).abs())
+                .max_element();
+            if !TRIANGLE_SIZES.contains(&size) {
+                return Err(GeometryError::TriangleOutOfScale { triangle, size });
             }
             normals.push((b - a).cross(c - a).normalize());
             boxes.push((a.min(b).min(c), a.max(b).max(c)));
@@ -477,6 +491,11 @@ mod tests {
             TriMesh::new(bad, vec![[0, 1, 2]]).unwrap_err(),
             GeometryError::NonFiniteVertex { vertex: 2 }
         );
+        let huge = vec![DVec3::ZERO, DVec3::X * 1e61, DVec3::Y * 1e61];
+        assert!(matches!(
+            TriMesh::new(huge, vec![[0, 1, 2]]),
+            Err(GeometryError::TriangleOutOfScale { triangle: 0, .. })
+        ));
         let message = TriMesh::new(v, vec![[2, 0, 2]]).unwrap_err().to_string();
         assert!(
             message.contains("triangle 0") && message.contains("degenerate"),

@@ -77,14 +77,24 @@ pub enum GeometryError {
         "triangle {triangle} of the mesh is degenerate: its corners coincide or lie on one line, so it has no area"
     )]
     DegenerateTriangle { triangle: usize },
+    /// A triangle too small or too large for the contact computation in double precision.
+    #[error(
+        "triangle {triangle} of the mesh is about {size:e} m across, outside the {:e} m to {:e} m that contacts can be computed for; check the mesh's scale",
+        mesh::TRIANGLE_SIZES.start(),
+        mesh::TRIANGLE_SIZES.end()
+    )]
+    TriangleOutOfScale { triangle: usize, size: f64 },
 }
 
-/// Which side of a curved surface the particles live on.
+/// Which side of a curved surface the particles live on. The face is one-sided, like a
+/// [`Plane`]: a sphere whose centre crossed it is pushed back to this side, so a sphere on the
+/// other side is pushed through (keep particles off the other side, or use a mesh, which is
+/// two-sided). The rim circles are edges and push from any side.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Side {
-    /// Particles inside the surface (a container, a funnel).
+    /// Particles inside the surface (a container, a funnel): the normal points towards the axis.
     Inner,
-    /// Particles outside the surface (an obstacle, a rod).
+    /// Particles outside the surface (an obstacle, a rod): the normal points away from the axis.
     Outer,
 }
 
@@ -93,19 +103,26 @@ pub enum Side {
 pub struct WallTouch {
     /// Closest point of the wall surface to the sphere centre [m].
     pub point: DVec3,
-    /// Unit normal pointing from the wall towards the sphere centre.
+    /// Unit normal pushing the sphere off the wall: from the wall towards the sphere centre, or,
+    /// where a centre crossed a one-sided face, towards the particles' side [-].
     pub normal: DVec3,
-    /// Overlap `radius − distance(centre, point)` [m]; positive when touching.
+    /// Overlap `radius − distance(centre, point)` [m]; positive when touching. Behind a one-sided
+    /// face the distance counts negative, so the overlap exceeds the radius.
     pub overlap: f64,
 }
 
 /// The shape of a wall.
 #[derive(Clone, Debug)]
 pub enum WallGeometry {
+    /// An infinite, one-sided plane.
     Plane(Plane),
+    /// A flat circular plate, two-sided.
     Disk(Disk),
+    /// The lateral surface of a finite cylinder.
     Cylinder(Cylinder),
+    /// The lateral surface of a cone frustum or full cone.
     Cone(Cone),
+    /// A two-sided triangle mesh; each triangle is a feature.
     Mesh(TriMesh),
 }
 

@@ -52,12 +52,16 @@ pub fn closest_point_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec
 /// Whether triangle `abc` has (numerically) no area: coincident or collinear corners, or a
 /// height below 1e-12 of its longest edge.
 pub fn is_degenerate_triangle(a: DVec3, b: DVec3, c: DVec3) -> bool {
-    let longest_squared = (b - a)
+    // Edges scaled to their largest component, so that squares neither overflow nor underflow.
+    let (ab, ac, bc) = (b - a, c - a, c - b);
+    let scale = ab.abs().max(ac.abs()).max(bc.abs()).max_element();
+    let (ab, ac, bc) = (ab / scale, ac / scale, bc / scale);
+    let longest_squared = ab
         .length_squared()
-        .max((c - a).length_squared())
-        .max((c - b).length_squared());
-    let double_area = (b - a).cross(c - a).length();
-    // Not "greater", so that NaN corners count as degenerate.
+        .max(ac.length_squared())
+        .max(bc.length_squared());
+    let double_area = ab.cross(ac).length();
+    // Not "greater", so that coincident (0 / 0) and NaN corners count as degenerate.
     !matches!(
         double_area.partial_cmp(&(1e-12 * longest_squared)),
         Some(Ordering::Greater)
@@ -136,5 +140,10 @@ mod tests {
         assert!(is_degenerate_triangle(a, b, DVec3::new(0.5, 1e-13, 0.0)));
         assert!(is_degenerate_triangle(a, b, DVec3::splat(f64::NAN)));
         assert!(!is_degenerate_triangle(a, b, DVec3::new(0.5, 1e-9, 0.0)));
+        for scale in [1e-200, 1e200] {
+            let (a, b, c) = (DVec3::ZERO, DVec3::X * scale, DVec3::Y * scale);
+            assert!(!is_degenerate_triangle(a, b, c));
+            assert!(is_degenerate_triangle(a, b, b * 2.0));
+        }
     }
 }
