@@ -8,7 +8,7 @@ use repose_dem::ids::{MaterialId, ShapeId};
 use repose_dem::material::{Interaction, Material, PairTable};
 use repose_dem::shape::Shape;
 use repose_dem::stepper::{Simulation, StepSettings};
-use repose_dem::walls::{Plane, WallGeometry};
+use repose_dem::walls::{Cylinder, Plane, Side, WallGeometry};
 use repose_dem::world::{BodyState, Wall, World};
 
 fn main() {
@@ -23,8 +23,16 @@ fn main() {
         poisson_ratio: 0.3,
     };
     let mut pairs = PairTable::new(2);
-    let pp = Interaction { restitution: 0.62, sliding_friction: 0.49, rolling_friction: 0.02 };
-    let pw = Interaction { restitution: 0.5, sliding_friction: 0.2, rolling_friction: 0.02 };
+    let pp = Interaction {
+        restitution: 0.62,
+        sliding_friction: 0.49,
+        rolling_friction: 0.02,
+    };
+    let pw = Interaction {
+        restitution: 0.5,
+        sliding_friction: 0.2,
+        rolling_friction: 0.02,
+    };
     pairs.set(MaterialId(0), MaterialId(0), &pellet, &pellet, &pp, false);
     pairs.set(MaterialId(0), MaterialId(1), &pellet, &pellet, &pw, false);
     pairs.set(MaterialId(1), MaterialId(1), &pellet, &pellet, &pw, false);
@@ -59,13 +67,36 @@ fn main() {
         active: true,
         removed_at: None,
     });
+    w.walls.push(Wall {
+        name: "column".into(),
+        material: MaterialId(1),
+        geometry: WallGeometry::Cylinder(
+            Cylinder::new(DVec3::ZERO, DVec3::Z, 0.06, 0.5, Side::Inner).unwrap(),
+        ),
+        velocity: DVec3::ZERO,
+        displacement: DVec3::ZERO,
+        removal: None,
+        active: true,
+        removed_at: None,
+    });
     let n = w.spheres.len();
     let mut sim = Simulation::new(
         w,
-        StepSettings { time_step: 1e-5, skin: 6e-4, max_overlap_fraction: 0.2, check_every: 100 },
+        StepSettings {
+            time_step: 1e-5,
+            skin: 6e-4,
+            max_overlap_fraction: 0.2,
+            check_every: 100,
+        },
     );
-    let threads: usize = std::env::var("THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let threads: usize = std::env::var("THREADS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     let dt = pool.install(|| {
         sim.step().unwrap();
         let t0 = Instant::now();
@@ -74,7 +105,12 @@ fn main() {
         }
         t0.elapsed().as_secs_f64()
     });
-    let contacts = sim.neighbors.pairs.iter().filter(|c| c.force != DVec3::ZERO).count();
+    let contacts = sim
+        .neighbors
+        .pairs
+        .iter()
+        .filter(|c| c.force != DVec3::ZERO)
+        .count();
     println!(
         "{n} spheres, {steps} steps in {dt:.2} s: {:.3e} sphere-steps/s; {} candidate pairs, {contacts} touching; {} builds; threads {}",
         n as f64 * steps as f64 / dt,

@@ -131,7 +131,10 @@ mod tests {
         for angle in [1e-9, 1e-4, 0.005, 0.0199, 0.021, 0.5] {
             let a = axis_angle(DVec3::Z, angle);
             let b = DQuat::from_axis_angle(DVec3::Z, angle);
-            assert!((a.z - b.z).abs() < 1e-17 && (a.w - b.w).abs() < 1e-16, "{angle}");
+            assert!(
+                (a.z - b.z).abs() < 1e-17 && (a.w - b.w).abs() < 1e-16,
+                "{angle}"
+            );
         }
     }
 

@@ -15,6 +15,10 @@ use crate::neighbors::{NeighborList, PairContact};
 use crate::walls::WallTouch;
 use crate::world::{Removal, World};
 
+/// Most wall touches of one sphere that are told apart (more are rare: a sphere in a corner
+/// of a mesh touches a handful).
+const MAX_WALL_TOUCHES: usize = 16;
+
 /// Pairs per parallel task (fixed, so the work split does not depend on the thread count).
 const CHUNK: usize = 1024;
 
@@ -321,32 +325,47 @@ impl Simulation {
             .map(|group| {
                 let i = group[0].sphere as usize;
                 let (x, r) = (s.position[i], s.radius[i]);
-                let mut worst = 0.0f64;
-                // Touches already used in this group, to drop duplicates of one physical contact.
-                let mut used: [(u32, WallTouch); 8] = [(u32::MAX, NO_TOUCH); 8];
-                let mut n_used = 0usize;
-                for c in group.iter_mut() {
+                // Touches of this sphere; of those that are one physical contact with one smooth
+                // surface (a sphere on the shared edge of two triangles), only the deepest is kept
+                // (ties to the lower feature id), so no double force arises.
+                let mut kept: [(usize, WallTouch); MAX_WALL_TOUCHES] =
+                    [(usize::MAX, NO_TOUCH); MAX_WALL_TOUCHES];
+                let mut n_kept = 0usize;
+                for (k, c) in group.iter().enumerate() {
                     let wall = &walls[c.wall as usize];
-                    let touch = if wall.active {
-                        wall.geometry.touch(c.feature, x - wall.displacement, r)
-                    } else {
-                        None
+                    if !wall.active {
+                        continue;
+                    }
+                    let Some(t) = wall.geometry.touch(c.feature, x - wall.displacement, r) else {
+                        continue;
                     };
-                    let Some(t) = touch.filter(|t| {
-                        !used[..n_used]
-                            .iter()
-                            .any(|(w, u)| *w == c.wall && wall.geometry.same_contact(u, t, r))
-                    }) else {
+                    let same = kept[..n_kept].iter().position(|(m, u)| {
+                        group[*m].wall == c.wall && wall.geometry.same_contact(u, &t, r)
+                    });
+                    match same {
+                        Some(p) if kept[p].1.overlap < t.overlap => kept[p] = (k, t),
+                        Some(_) => {}
+                        None if n_kept < MAX_WALL_TOUCHES => {
+                            kept[n_kept] = (k, t);
+                            n_kept += 1;
+                        }
+                        None => {}
+                    }
+                }
+                let mut worst = 0.0f64;
+                let mut next_kept = 0usize;
+                kept[..n_kept].sort_unstable_by_key(|e| e.0);
+                for (k, c) in group.iter_mut().enumerate() {
+                    if next_kept >= n_kept || kept[next_kept].0 != k {
                         c.history = Default::default();
                         c.force = DVec3::ZERO;
                         c.torque = DVec3::ZERO;
                         continue;
-                    };
-                    if n_used < used.len() {
-                        used[n_used] = (c.wall, t);
-                        n_used += 1;
                     }
-                    let m = world.spheres.body_mass[i];
+                    let t = kept[next_kept].1;
+                    next_kept += 1;
+                    let wall = &walls[c.wall as usize];
+                    let m = s.body_mass[i];
                     let lever_c = -t.normal * (r - 0.5 * t.overlap);
                     let input = ContactInput {
                         overlap: t.overlap,
