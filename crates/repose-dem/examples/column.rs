@@ -84,7 +84,10 @@ fn main() {
         w,
         StepSettings {
             time_step: 1e-5,
-            skin: 6e-4,
+            skin: std::env::var("SKIN")
+                .ok()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(6e-4),
             max_overlap_fraction: 0.2,
             check_every: 100,
         },

@@ -47,11 +47,24 @@ fn axis_angle(axis: DVec3, angle: f64) -> DQuat {
 #[inline]
 pub fn rotate(q: DQuat, inverse_inertia: DVec3, l: DVec3, h: f64, isotropic: bool) -> DQuat {
     if isotropic {
-        let l_len = l.length();
-        if l_len == 0.0 {
-            return q;
-        }
-        return (axis_angle(l * (1.0 / l_len), l_len * inverse_inertia.x * h) * q).normalize();
+        // Rotation by |ω|h about ω̂, ω = L/I: q_rot = (sin(θ/2)·ω̂, cos(θ/2)). With k = h/(2I) the
+        // half angle is |L|k, and sin(|L|k)·L/|L| = L·k·(sin x / x): for small angles the series
+        // needs neither a square root nor a division.
+        let k = 0.5 * inverse_inertia.x * h;
+        let x2 = l.length_squared() * k * k;
+        let (sin_over_x, cos_x) = if x2 < 1e-4 {
+            (
+                1.0 - x2 * (1.0 / 6.0) * (1.0 - x2 * (1.0 / 20.0) * (1.0 - x2 * (1.0 / 42.0))),
+                1.0 - x2 * 0.5 * (1.0 - x2 * (1.0 / 12.0) * (1.0 - x2 * (1.0 / 30.0))),
+            )
+        } else {
+            let x = x2.sqrt();
+            let (sin, cos) = x.sin_cos();
+            (sin / x, cos)
+        };
+        let a = l * (k * sin_over_x);
+        let r = DQuat::from_xyzw(a.x, a.y, a.z, cos_x);
+        return renormalize(r * q);
     }
     let mut q = q;
     let mut lb = q.conjugate() * l;
@@ -75,7 +88,20 @@ pub fn rotate(q: DQuat, inverse_inertia: DVec3, l: DVec3, h: f64, isotropic: boo
     sub(2, h, &mut q, &mut lb);
     sub(1, 0.5 * h, &mut q, &mut lb);
     sub(0, 0.5 * h, &mut q, &mut lb);
-    q.normalize()
+    renormalize(q)
+}
+
+/// Brings a quaternion whose norm is 1 to within rounding back to unit norm with one Newton step
+/// for 1/|q| (`q·(3 − |q|²)/2`), which needs no square root; falls back to a full normalisation
+/// for a norm further from 1.
+#[inline]
+fn renormalize(q: DQuat) -> DQuat {
+    let n2 = q.length_squared();
+    if (n2 - 1.0).abs() < 1e-6 {
+        q * (0.5 * (3.0 - n2))
+    } else {
+        q.normalize()
+    }
 }
 
 #[cfg(test)]

@@ -60,6 +60,8 @@ pub struct PairProperties {
     pub rolling_friction: f64,
     /// Keep the total normal force non-negative (no pull at the end of a contact).
     pub clamp_normal_force: bool,
+    /// `sqrt(S_t/S_n) = sqrt(4G*/E*)`: the no-slip tangential dashpot is this times the normal one.
+    pub tangential_to_normal_damping: f64,
 }
 
 /// Dense symmetric table of [`PairProperties`] indexed by two material ids.
@@ -112,6 +114,7 @@ impl PairTable {
             sliding_friction: interaction.sliding_friction,
             rolling_friction: interaction.rolling_friction,
             clamp_normal_force: !attractive_damping_allowed,
+            tangential_to_normal_damping: (4.0 * inv_e / inv_g).sqrt(),
         };
         let (i, j) = (a.0 as usize, b.0 as usize);
         self.entries[i * self.count + j] = p;

@@ -20,6 +20,12 @@ pub struct PairContact {
     pub i: u32,
     /// Sphere index j.
     pub j: u32,
+    /// Effective radius `R* = R_iR_j/(R_i + R_j)`, fixed for the pair [m].
+    pub effective_radius: f64,
+    /// Effective mass `m* = m_im_j/(m_i + m_j)` of the two bodies, fixed for the pair [kg].
+    pub effective_mass: f64,
+    /// 1 / min(R_i, R_j), for the overlap health check [1/m].
+    pub inverse_min_radius: f64,
     /// History of the contact law.
     pub history: ContactHistory,
     /// Force on i this step [N].
@@ -295,10 +301,20 @@ impl NeighborList {
                         }
                     }
                     js.sort_unstable();
-                    out.extend(js.iter().map(|&j| PairContact {
-                        i: i as u32,
-                        j,
-                        ..Default::default()
+                    out.extend(js.iter().map(|&j| {
+                        let (rj, mi, mj) = (
+                            s.radius[j as usize],
+                            s.body_mass[i],
+                            s.body_mass[j as usize],
+                        );
+                        PairContact {
+                            i: i as u32,
+                            j,
+                            effective_radius: ri * rj / (ri + rj),
+                            effective_mass: mi * mj / (mi + mj),
+                            inverse_min_radius: 1.0 / ri.min(rj),
+                            ..Default::default()
+                        }
                     }));
                 }
                 out

@@ -8,7 +8,7 @@ use std::time::Instant;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::contact::{self, ContactInput, ContactModel, RollingLever};
+use crate::contact::{self, ContactHistory, ContactInput, ContactModel, Rolling, RollingLever};
 use crate::health::Instability;
 use crate::integrate;
 use crate::neighbors::{NeighborList, PairContact};
@@ -376,10 +376,14 @@ impl Simulation {
                             - wall.velocity,
                         omega_i: s.omega[i],
                         omega_j: DVec3::ZERO,
-                        lever_i: match model.rolling_lever {
-                            RollingLever::ContactDistance => (s.arm[i] + lever_c).length(),
-                            RollingLever::SphereRadius | RollingLever::EffectiveRadius => r,
-                        },
+                        lever_i: lever(
+                            model.rolling_lever,
+                            s.arm[i],
+                            lever_c,
+                            r - 0.5 * t.overlap,
+                            r,
+                            r,
+                        ),
                         lever_j: 0.0,
                         rolling_inertia: 1.4 * m * r * r,
                         wall: true,
@@ -489,8 +493,28 @@ const NO_TOUCH: WallTouch = WallTouch {
     overlap: 0.0,
 };
 
+/// Rolling lever arm of one side of a contact: `arm` from the body's centre of mass to the sphere
+/// centre, `to_contact` from the sphere centre to the contact point [m].
+#[inline(always)]
+fn lever(
+    kind: RollingLever,
+    arm: DVec3,
+    to_contact: DVec3,
+    to_contact_length: f64,
+    radius: f64,
+    r_eff: f64,
+) -> f64 {
+    match kind {
+        // For a single sphere the arm is zero and the distance is |to_contact| = R − δ/2.
+        RollingLever::ContactDistance if arm == DVec3::ZERO => to_contact_length,
+        RollingLever::ContactDistance => (arm + to_contact).length(),
+        RollingLever::SphereRadius => radius,
+        RollingLever::EffectiveRadius => r_eff,
+    }
+}
+
 /// One particle–particle contact; returns overlap / smaller radius (0 when apart).
-#[inline]
+#[inline(always)]
 fn pair_contact(world: &World, model: &ContactModel, c: &mut PairContact, dt: f64) -> f64 {
     let s = &world.spheres;
     let (i, j) = (c.i as usize, c.j as usize);
@@ -499,42 +523,44 @@ fn pair_contact(world: &World, model: &ContactModel, c: &mut PairContact, dt: f6
     let sum = ri + rj;
     let dist2 = d.length_squared();
     if dist2 >= sum * sum {
-        c.history = Default::default();
-        c.force = DVec3::ZERO;
-        c.torque_i = DVec3::ZERO;
-        c.torque_j = DVec3::ZERO;
+        // Apart: forget the history (writing only when there is something to clear).
+        if c.force != DVec3::ZERO || c.history != ContactHistory::default() {
+            c.history = ContactHistory::default();
+            c.force = DVec3::ZERO;
+            c.torque_i = DVec3::ZERO;
+            c.torque_j = DVec3::ZERO;
+        }
         return 0.0;
     }
     let dist = dist2.sqrt();
-    let n = if dist > 0.0 { d / dist } else { DVec3::Z };
+    let n = if dist > 0.0 {
+        d * (1.0 / dist)
+    } else {
+        DVec3::Z
+    };
     let overlap = sum - dist;
     // Contact point at the middle of the overlap; arms from each centre.
-    let ci = -n * (ri - 0.5 * overlap);
-    let cj = n * (rj - 0.5 * overlap);
-    let (mi, mj) = (s.body_mass[i], s.body_mass[j]);
-    let r_eff = ri * rj / sum;
+    let (li, lj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
+    let ci = -n * li;
+    let cj = n * lj;
+    let r_eff = c.effective_radius;
     let input = ContactInput {
         overlap,
         normal: n,
         effective_radius: r_eff,
-        effective_mass: mi * mj / (mi + mj),
+        effective_mass: c.effective_mass,
         relative_velocity: (s.velocity[i] + s.omega[i].cross(ci))
             - (s.velocity[j] + s.omega[j].cross(cj)),
         omega_i: s.omega[i],
         omega_j: s.omega[j],
-        lever_i: match model.rolling_lever {
-            RollingLever::ContactDistance => (s.arm[i] + ci).length(),
-            RollingLever::SphereRadius => ri,
-            RollingLever::EffectiveRadius => r_eff,
-        },
-        lever_j: match model.rolling_lever {
-            RollingLever::ContactDistance => (s.arm[j] + cj).length(),
-            RollingLever::SphereRadius => rj,
-            RollingLever::EffectiveRadius => r_eff,
-        },
-        rolling_inertia: {
+        lever_i: lever(model.rolling_lever, s.arm[i], ci, li, ri, r_eff),
+        lever_j: lever(model.rolling_lever, s.arm[j], cj, lj, rj, r_eff),
+        rolling_inertia: if matches!(model.rolling, Rolling::Epsd { .. }) {
+            let (mi, mj) = (s.body_mass[i], s.body_mass[j]);
             let (a, b) = (1.4 * mi * ri * ri, 1.4 * mj * rj * rj);
             a * b / (a + b)
+        } else {
+            0.0
         },
         wall: false,
         dt,
@@ -544,5 +570,5 @@ fn pair_contact(world: &World, model: &ContactModel, c: &mut PairContact, dt: f6
     c.force = res.force;
     c.torque_i = ci.cross(res.force) + res.rolling_torque_i;
     c.torque_j = cj.cross(-res.force) + res.rolling_torque_j;
-    overlap / ri.min(rj)
+    overlap * c.inverse_min_radius
 }

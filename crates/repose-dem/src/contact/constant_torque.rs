@@ -31,7 +31,7 @@ fn unit_or_zero(w: DVec3) -> DVec3 {
 }
 
 /// Rolling torques on i and j [N·m] for normal force magnitude `normal_force` [N].
-#[inline]
+#[inline(always)]
 pub fn rolling_torque(
     props: &PairProperties,
     input: &ContactInput,

@@ -18,7 +18,7 @@ use super::{ContactInput, rotate_onto_plane};
 use crate::material::PairProperties;
 
 /// Rolling torques on i and j [N·m]; updates the spring torque `m_k` [N·m].
-#[inline]
+#[inline(always)]
 pub fn rolling_torque(
     props: &PairProperties,
     input: &ContactInput,

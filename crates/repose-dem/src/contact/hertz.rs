@@ -19,10 +19,12 @@ pub struct NormalForce {
     pub stiffness: f64,
     /// Contact radius `a = sqrt(R*·δ)` [m].
     pub contact_radius: f64,
+    /// Normal dashpot coefficient `γ_n` [N·s/m].
+    pub damping: f64,
 }
 
 /// The Hertz normal force for `v_n` = relative normal velocity of i with respect to j [m/s].
-#[inline]
+#[inline(always)]
 pub fn normal_force(props: &PairProperties, input: &ContactInput, v_n: f64) -> NormalForce {
     let e = props.effective_young_modulus;
     let a = (input.effective_radius * input.overlap).sqrt();
@@ -42,6 +44,7 @@ pub fn normal_force(props: &PairProperties, input: &ContactInput, v_n: f64) -> N
         },
         stiffness,
         contact_radius: a,
+        damping: gamma,
     }
 }
 

@@ -17,7 +17,7 @@ use super::{ContactInput, rotate_onto_plane};
 use crate::material::PairProperties;
 
 /// The tangential force on i [N]; updates the displacement `xi` [m].
-#[inline]
+#[inline(always)]
 pub fn tangential_force(
     props: &PairProperties,
     input: &ContactInput,

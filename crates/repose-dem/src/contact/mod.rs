@@ -161,7 +161,7 @@ pub struct ContactResult {
 }
 
 /// Evaluates the contact law for one touching pair, updating its history.
-#[inline]
+#[inline(always)]
 pub fn evaluate(
     model: &ContactModel,
     props: &PairProperties,
