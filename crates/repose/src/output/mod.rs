@@ -11,7 +11,7 @@
 //! never a truncated one. (This protects against the process being killed; it does not `fsync`, so
 //! it does not promise durability across a power loss.)
 
-#![allow(dead_code)]
+
 
 pub mod states;
 pub mod vtk;

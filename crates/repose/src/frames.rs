@@ -1,0 +1,84 @@
+//! Turning the world into output frames: sphere and body arrays at full-step velocities, and
+//! wall surfaces as triangles.
+
+use repose_dem::glam::DVec3;
+use repose_dem::world::World;
+
+/// Per-sphere arrays for a VTK frame, with velocities at the full step.
+pub struct SphereFrame {
+    pub positions: Vec<DVec3>,
+    pub radii: Vec<f64>,
+    pub velocities: Vec<DVec3>,
+    pub angular_velocities: Vec<DVec3>,
+    pub particle_ids: Vec<u32>,
+    pub sphere_ids: Vec<u32>,
+    pub materials: Vec<u16>,
+}
+
+impl SphereFrame {
+    /// The current spheres of `world`.
+    pub fn of(world: &World) -> Self {
+        let s = &world.spheres;
+        let b = &world.bodies;
+        let velocities = (0..s.len())
+            .map(|k| {
+                let body = s.body[k] as usize;
+                b.velocity[body] + b.omega[body].cross(s.arm[k])
+            })
+            .collect();
+        Self {
+            positions: s.position.clone(),
+            radii: s.radius.clone(),
+            velocities,
+            angular_velocities: s.body.iter().map(|&k| b.omega[k as usize]).collect(),
+            particle_ids: s.body.iter().map(|&k| b.id[k as usize]).collect(),
+            sphere_ids: s.uid.clone(),
+            materials: s.material.clone(),
+        }
+    }
+
+    /// As the VTK writer's borrowed frame.
+    pub fn as_vtk(&self, time: f64) -> crate::output::ParticleFrame<'_> {
+        crate::output::ParticleFrame {
+            time,
+            positions: &self.positions,
+            radii: &self.radii,
+            velocities: &self.velocities,
+            angular_velocities: &self.angular_velocities,
+            particle_ids: &self.particle_ids,
+            sphere_ids: &self.sphere_ids,
+            materials: &self.materials,
+        }
+    }
+}
+
+/// Triangulated active walls (name, vertices, triangles), at their current displacement.
+/// Infinite planes are drawn as squares of half-width `extent` [m].
+pub fn wall_meshes(world: &World, extent: f64) -> Vec<(String, Vec<DVec3>, Vec<[u32; 3]>)> {
+    world
+        .walls
+        .iter()
+        .filter(|w| w.active)
+        .map(|w| {
+            let (mut v, t) = w.geometry.triangulate(64, extent);
+            for p in &mut v {
+                *p += w.displacement;
+            }
+            (w.name.clone(), v, t)
+        })
+        .collect()
+}
+
+/// A half-width for drawing infinite planes: 0.75 × the largest extent of the particles, at
+/// least 50 mm [m].
+pub fn plane_extent(world: &World) -> f64 {
+    let p = &world.spheres.position;
+    if p.is_empty() {
+        return 0.05;
+    }
+    let (lo, hi) = p.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), x| (lo.min(*x), hi.max(*x)),
+    );
+    (0.75 * (hi - lo).max_element()).max(0.05)
+}

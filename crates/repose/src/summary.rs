@@ -1,0 +1,73 @@
+//! `summary.json`: what a run did, as the case-file contract fixes it plus what users need to
+//! reproduce and judge it.
+
+use serde::Serialize;
+
+/// Per-wall results.
+#[derive(Debug, Serialize)]
+pub struct WallSummary {
+    pub name: String,
+    /// Simulated time at which the wall was removed, if it was [s].
+    pub removed_at: Option<f64>,
+    /// Total force of the particles on the wall at the end [N].
+    pub force: [f64; 3],
+}
+
+/// The contact model as run (a calibrated μ_r only carries over under the same reading).
+#[derive(Debug, Serialize)]
+pub struct ModelSummary {
+    pub normal: String,
+    pub tangential: String,
+    pub rolling: String,
+    pub rolling_omega: String,
+    pub rolling_lever: String,
+    pub rolling_normal_force: String,
+    pub attractive_damping: bool,
+}
+
+/// Everything `summary.json` holds.
+#[derive(Debug, Serialize)]
+pub struct Summary {
+    /// Case name (file stem).
+    pub case: String,
+    /// `"completed"`, or why the run stopped early.
+    pub status: String,
+    /// Simulated time reached [s].
+    pub simulated_time: f64,
+    /// Time steps taken.
+    pub steps: u64,
+    /// Time step [s].
+    pub time_step: f64,
+    /// Smallest Rayleigh time of the particles [s].
+    pub rayleigh_time: f64,
+    /// The time step as a fraction of the Rayleigh time [-].
+    pub time_step_rayleigh_fraction: f64,
+    /// Particles (bodies) at the end.
+    pub particles: usize,
+    /// Component spheres at the end.
+    pub spheres: usize,
+    /// Wall-clock time of the whole run [s].
+    pub wall_time: f64,
+    /// Sphere-steps per second of the time-stepping loop alone.
+    pub sphere_steps_per_second: f64,
+    /// Worker threads.
+    pub threads: usize,
+    /// Seed of every random choice.
+    pub seed: u64,
+    /// repose version.
+    pub version: String,
+    pub model: ModelSummary,
+    /// Neighbour-list rebuilds.
+    pub neighbor_builds: u64,
+    /// Largest overlap seen in the last step, as a fraction of the smaller radius [-].
+    pub max_overlap_fraction: f64,
+    /// Kinetic energy at the end [J].
+    pub kinetic_energy: f64,
+    pub walls: Vec<WallSummary>,
+    /// Wall-clock seconds per stage of the step.
+    pub stage_times: serde_json::Map<String, serde_json::Value>,
+    /// Files written, relative to the output folder.
+    pub outputs: Vec<String>,
+    /// Warnings from the case.
+    pub warnings: Vec<String>,
+}
