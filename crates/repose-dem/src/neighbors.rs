@@ -304,8 +304,8 @@ impl NeighborList {
                     out.extend(js.iter().map(|&j| {
                         let (rj, mi, mj) = (
                             s.radius[j as usize],
-                            s.body_mass[i],
-                            s.body_mass[j as usize],
+                            s.contact_mass[i],
+                            s.contact_mass[j as usize],
                         );
                         PairContact {
                             i: i as u32,

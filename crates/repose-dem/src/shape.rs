@@ -3,6 +3,8 @@
 
 use glam::{DQuat, DVec3};
 
+use crate::body::{MassError, MassProperties, union_of_spheres};
+
 /// A rigid shape made of one or more spheres.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Shape {
@@ -57,6 +59,34 @@ impl Shape {
             user_frame: principal_to_user,
             user_centre: centre,
         }
+    }
+
+    /// A rigid clump of `spheres` (centre [m], radius [m] in any frame) whose mass properties are
+    /// those of the union of the spheres, overlaps counted once.
+    pub fn from_spheres(
+        name: impl Into<String>,
+        spheres: &[(DVec3, f64)],
+    ) -> Result<Self, MassError> {
+        let props = union_of_spheres(spheres)?;
+        Ok(Self::with_mass_properties(name, spheres, &props))
+    }
+
+    /// A rigid clump of `spheres` (contact geometry) with the mass properties of another body
+    /// `props` given in the same frame (e.g. the solid cylinder of a real pellet).
+    pub fn with_mass_properties(
+        name: impl Into<String>,
+        spheres: &[(DVec3, f64)],
+        props: &MassProperties,
+    ) -> Self {
+        let frame = props.principal_frame();
+        Self::from_mass_properties(
+            name,
+            spheres,
+            props.volume,
+            props.centre,
+            frame.rotation,
+            frame.moments,
+        )
     }
 
     /// Smallest component radius [m].

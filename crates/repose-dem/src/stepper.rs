@@ -365,7 +365,7 @@ impl Simulation {
                     let t = kept[next_kept].1;
                     next_kept += 1;
                     let wall = &walls[c.wall as usize];
-                    let m = s.body_mass[i];
+                    let m = s.contact_mass[i];
                     let lever_c = -t.normal * (r - 0.5 * t.overlap);
                     let input = ContactInput {
                         overlap: t.overlap,
@@ -556,7 +556,7 @@ fn pair_contact(world: &World, model: &ContactModel, c: &mut PairContact, dt: f6
         lever_i: lever(model.rolling_lever, s.arm[i], ci, li, ri, r_eff),
         lever_j: lever(model.rolling_lever, s.arm[j], cj, lj, rj, r_eff),
         rolling_inertia: if matches!(model.rolling, Rolling::Epsd { .. }) {
-            let (mi, mj) = (s.body_mass[i], s.body_mass[j]);
+            let (mi, mj) = (s.contact_mass[i], s.contact_mass[j]);
             let (a, b) = (1.4 * mi * ri * ri, 1.4 * mj * rj * rj);
             a * b / (a + b)
         } else {

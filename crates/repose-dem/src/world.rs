@@ -24,8 +24,9 @@ pub struct Spheres {
     pub offset: Vec<DVec3>,
     /// Radius [m].
     pub radius: Vec<f64>,
-    /// Mass of the owning body [kg].
-    pub body_mass: Vec<f64>,
+    /// Mass this sphere brings into the effective mass `m*` of its contacts [kg]: the owning
+    /// body's mass, or its share of it (see [`ContactMass`]).
+    pub contact_mass: Vec<f64>,
     /// Owning body index.
     pub body: Vec<u32>,
     /// Material index.
@@ -97,6 +98,23 @@ impl Bodies {
     }
 }
 
+/// Which mass a component sphere of a multisphere body brings into `m*` of its contacts.
+///
+/// With [`ContactMass::Body`] (LIGGGHTS' convention, `pair_gran_base.h`) every contact sees the
+/// whole rigid body. A body that lands on n of its spheres at once then has n dashpots in
+/// parallel acting on one mass, so its damping ratio is `sqrt(n)·ζ` and it rebounds lower than the
+/// input restitution. [`ContactMass::SphereShare`] gives each sphere its volume share of the body
+/// mass (`M·r_k³/Σr³`), which is exact for such a flat landing and too light for a landing on one
+/// end. Single spheres are unaffected.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ContactMass {
+    /// The rigid body's mass.
+    #[default]
+    Body,
+    /// The sphere's volume share of the body's mass.
+    SphereShare,
+}
+
 /// When a wall is taken away (the funnel's gate).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Removal {
@@ -141,6 +159,8 @@ pub struct World {
     pub pairs: PairTable,
     pub shapes: Vec<Shape>,
     pub model: ContactModel,
+    /// Which mass a component sphere brings into `m*`.
+    pub contact_mass: ContactMass,
     /// Gravitational acceleration [m/s²].
     pub gravity: DVec3,
     /// Simulated time [s].
@@ -181,6 +201,7 @@ impl World {
             pairs,
             shapes,
             model,
+            contact_mass: ContactMass::default(),
             gravity,
             time: 0.0,
             step: 0,
@@ -227,6 +248,7 @@ impl World {
         bodies.force.push(DVec3::ZERO);
         bodies.torque.push(DVec3::ZERO);
         self.next_body_id += 1;
+        let cube_sum: f64 = s.spheres.iter().map(|c| c.1.powi(3)).sum();
         let sp = &mut self.spheres;
         for &(offset, radius) in &s.spheres {
             let arm = orientation * offset;
@@ -236,7 +258,10 @@ impl World {
             sp.arm.push(arm);
             sp.offset.push(offset);
             sp.radius.push(radius);
-            sp.body_mass.push(mass);
+            sp.contact_mass.push(match self.contact_mass {
+                ContactMass::Body => mass,
+                ContactMass::SphereShare => mass * radius.powi(3) / cube_sum,
+            });
             sp.body.push(b as u32);
             sp.material.push(material.0);
             sp.uid.push(self.next_sphere_uid);
@@ -300,7 +325,7 @@ impl World {
         retain(&mut s.arm, &keep_sphere);
         retain(&mut s.offset, &keep_sphere);
         retain(&mut s.radius, &keep_sphere);
-        retain(&mut s.body_mass, &keep_sphere);
+        retain(&mut s.contact_mass, &keep_sphere);
         retain(&mut s.body, &keep_sphere);
         retain(&mut s.material, &keep_sphere);
         retain(&mut s.uid, &keep_sphere);

@@ -24,7 +24,11 @@ pub fn report(case: &Case) -> String {
         w.materials.len(),
         w.walls.len()
     );
-    let _ = writeln!(out, "  simulated time {:.6} s, seed {}", case.duration, case.seed);
+    let _ = writeln!(
+        out,
+        "  simulated time {:.6} s, seed {}",
+        case.duration, case.seed
+    );
     for r in &case.rayleigh_times {
         let _ = writeln!(
             out,
@@ -63,7 +67,11 @@ pub fn report(case: &Case) -> String {
             WallGeometry::Plane(_) => "plane".to_string(),
             WallGeometry::Disk(d) => format!("disk, radius {:.4} m", d.radius()),
             WallGeometry::Cylinder(c) => {
-                format!("cylinder, radius {:.4} m, length {:.4} m", c.radius(), c.length())
+                format!(
+                    "cylinder, radius {:.4} m, length {:.4} m",
+                    c.radius(),
+                    c.length()
+                )
             }
             WallGeometry::Cone(c) => format!(
                 "cone, radii {:.4} m to {:.4} m over {:.4} m",

@@ -163,7 +163,13 @@ pub fn export_geometry(case: &Case, dir: &Path) -> Result<Vec<String>> {
     for (name, v, t) in wall_meshes(&case.world, plane_extent(&case.world)) {
         let safe: String = name
             .chars()
-            .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
             .collect();
         write_stl_ascii(geo.join(format!("{safe}.stl")), &name, &v, &t)?;
         write_surface(geo.join(format!("{safe}.vtp")), &v, &t)?;

@@ -11,8 +11,6 @@
 //! never a truncated one. (This protects against the process being killed; it does not `fsync`, so
 //! it does not promise durability across a power loss.)
 
-
-
 pub mod states;
 pub mod vtk;
 
