@@ -135,8 +135,9 @@ impl Simulation {
         lap(&mut times.reduce);
         self.integrate_second_half(dt);
         lap(&mut times.integrate);
-        self.world.time += dt;
         self.world.step += 1;
+        // t = n·dt rather than a running sum, so output and removal times do not drift.
+        self.world.time = self.world.step as f64 * dt;
         if self.world.step.is_multiple_of(self.settings.check_every) {
             self.remove_walls();
         }
@@ -339,17 +340,27 @@ impl Simulation {
                     let Some(t) = wall.geometry.touch(c.feature, x - wall.displacement, r) else {
                         continue;
                     };
-                    let same = kept[..n_kept].iter().position(|(m, u)| {
-                        group[*m].wall == c.wall && wall.geometry.same_contact(u, &t, r)
-                    });
-                    match same {
-                        Some(p) if kept[p].1.overlap < t.overlap => kept[p] = (k, t),
-                        Some(_) => {}
-                        None if n_kept < MAX_WALL_TOUCHES => {
-                            kept[n_kept] = (k, t);
-                            n_kept += 1;
+                    // Merge t with every kept touch it is the same contact as (the relation is
+                    // not transitive, so one touch can join two kept ones): the deepest survives.
+                    let mut best = (k, t);
+                    let mut p = 0;
+                    while p < n_kept {
+                        let (m, u) = kept[p];
+                        if group[m].wall == c.wall && wall.geometry.same_contact(&u, &t, r) {
+                            if u.overlap > best.1.overlap
+                                || (u.overlap == best.1.overlap && group[m].feature < c.feature)
+                            {
+                                best = (m, u);
+                            }
+                            n_kept -= 1;
+                            kept[p] = kept[n_kept];
+                        } else {
+                            p += 1;
                         }
-                        None => {}
+                    }
+                    if n_kept < MAX_WALL_TOUCHES {
+                        kept[n_kept] = best;
+                        n_kept += 1;
                     }
                 }
                 let mut worst = 0.0f64;
