@@ -56,11 +56,14 @@ impl Revolution {
         }
     }
 
-    /// +1 where the particles are on the outward side, −1 where they are inside.
-    fn side_sign(&self) -> f64 {
+    /// +1 where the particles are on the outward side, −1 where they are inside; for a shell
+    /// touched from both sides, the side of the signed outward distance `outward_distance`.
+    fn side_sign(&self, outward_distance: f64) -> f64 {
         match self.side {
             Side::Outer => 1.0,
             Side::Inner => -1.0,
+            Side::Both if outward_distance >= 0.0 => 1.0,
+            Side::Both => -1.0,
         }
     }
 
@@ -83,7 +86,7 @@ impl Revolution {
         let g = (self.radius_top - self.radius_bottom, self.length);
         let w = (rho - self.radius_bottom, z);
         let t = (w.0 * g.0 + w.1 * g.1) / (g.0 * g.0 + g.1 * g.1);
-        let sign = self.side_sign();
+        let sign = self.side_sign(w.0 * self.outward.0 + w.1 * self.outward.1);
         if t > 0.0 && t < 1.0 {
             let (mr, mz) = self.outward;
             let distance = sign * (w.0 * mr + w.1 * mz);

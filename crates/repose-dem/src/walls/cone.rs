@@ -125,6 +125,19 @@ mod tests {
         assert!(c.touch(centre, 0.00399).is_none());
     }
 
+    /// A shell touched from both sides: a sphere just inside is pushed inwards, one just outside
+    /// outwards (generator outward normal (0.8, −0.6) at mid-height, ρ = 0.0675 m, z = 0.05 m).
+    #[test]
+    fn shell_is_touched_from_both_sides() {
+        let c = Cone::new(DVec3::ZERO, DVec3::Z, 0.03, 0.105, 0.1, Side::Both).unwrap();
+        let on = DVec3::new(0.0675, 0.0, 0.05);
+        let n = DVec3::new(0.8, 0.0, -0.6);
+        let inside = c.touch(on - n * 0.002, 0.003).expect("inside touch");
+        assert!((inside.normal + n).length() < 1e-12 && (inside.overlap - 0.001).abs() < 1e-12);
+        let outside = c.touch(on + n * 0.002, 0.003).expect("outside touch");
+        assert!((outside.normal - n).length() < 1e-12 && (outside.overlap - 0.001).abs() < 1e-12);
+    }
+
     #[test]
     fn hopper_outlet_rim_from_below() {
         let c = hopper();

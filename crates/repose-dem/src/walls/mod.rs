@@ -96,6 +96,9 @@ pub enum Side {
     Inner,
     /// Particles outside the surface (an obstacle, a rod): the normal points away from the axis.
     Outer,
+    /// A thin shell touched from both sides (a funnel that a pile can grow up to from outside):
+    /// the normal points from the surface towards the side the sphere centre is on.
+    Both,
 }
 
 /// One contact of a sphere with a wall feature.
