@@ -1,1 +1,7 @@
-pub fn placeholder() {}
+//! repose-case: case files for repose.
+
+pub mod errors;
+pub mod schema;
+pub mod units;
+
+mod document;

@@ -1,0 +1,530 @@
+//! The case-file schema: serde structs mirroring `spec/case-file.md`, `deny_unknown_fields`
+//! everywhere, and `Serialize` too, so the fully resolved case is written back as TOML.
+//!
+//! Physical values are [`units`](crate::units) quantities: a bare number (SI) or a string with a
+//! unit. Names (of materials, shapes) stay strings here; [`build`](crate::build) resolves them to
+//! ids.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use crate::units::{
+    Acceleration, AngularVelocity, Density, Length, Pressure, SpecificEnergy, Time, Velocity,
+};
+
+/// A whole case file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseFile {
+    /// `[simulation]`: duration, time step, gravity, seed.
+    pub simulation: Simulation,
+    /// `[contact]`: the contact model of every contact.
+    pub contact: Contact,
+    /// `[materials.NAME]`, keyed by name.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub materials: BTreeMap<String, MaterialSpec>,
+    /// `[[interactions]]`: one per unordered pair of materials that can touch.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub interactions: Vec<InteractionSpec>,
+    /// `[shapes.NAME]`, keyed by name.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub shapes: BTreeMap<String, ShapeSpec>,
+    /// `[[particles]]`: explicit particles.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub particles: Vec<ParticleSpec>,
+    /// `[[particle_files]]`: particles read from CSV files of starting states.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub particle_files: Vec<ParticleFileSpec>,
+    /// `[[walls]]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub walls: Vec<WallSpec>,
+    /// `[output]`.
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+/// The top-level keys of a case file, in the order they are described.
+pub const TOP_LEVEL_KEYS: [&str; 9] = [
+    "simulation",
+    "contact",
+    "materials",
+    "interactions",
+    "shapes",
+    "particles",
+    "particle_files",
+    "walls",
+    "output",
+];
+
+/// `[simulation]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Simulation {
+    /// Simulated time, > 0 (required) [s].
+    pub duration: Time,
+    /// The time step: `"auto"` (default) for `time_step_fraction` × the smallest Rayleigh time, or
+    /// a fixed step, > 0 and at most the smallest Rayleigh time [s].
+    #[serde(default)]
+    pub time_step: TimeStep,
+    /// With `time_step = "auto"`: the step as a fraction of the smallest Rayleigh time, in (0, 1]
+    /// (default 0.2) [-].
+    #[serde(default = "default_time_step_fraction")]
+    pub time_step_fraction: f64,
+    /// Gravitational acceleration (default [0, 0, −9.81]) [m/s²].
+    #[serde(default = "default_gravity")]
+    pub gravity: [Acceleration; 3],
+    /// Seed from which every random choice derives (default 1) [-].
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Neighbour-list skin, > 0; default 0.1 × the smallest sphere diameter of the particles
+    /// (0.2 × the smallest radius) [m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skin: Option<Length>,
+    /// The run stops as unstable when an overlap exceeds this fraction of the smaller radius,
+    /// in (0, 1] (default 0.2) [-].
+    #[serde(default = "default_max_overlap_fraction")]
+    pub max_overlap_fraction: f64,
+}
+
+fn default_time_step_fraction() -> f64 {
+    0.2
+}
+fn default_gravity() -> [Acceleration; 3] {
+    [
+        Acceleration::new(0.0),
+        Acceleration::new(0.0),
+        Acceleration::new(-9.81),
+    ]
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_max_overlap_fraction() -> f64 {
+    0.2
+}
+
+/// `simulation.time_step`: `"auto"` or a fixed step.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum TimeStep {
+    /// A fraction of the smallest Rayleigh time.
+    #[default]
+    Auto,
+    /// A fixed step [s].
+    Fixed(Time),
+}
+
+impl Serialize for TimeStep {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            TimeStep::Auto => s.serialize_str("auto"),
+            TimeStep::Fixed(t) => t.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for TimeStep {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = TimeStep;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("\"auto\", a number in s, or a string with a unit, like \"1e-6 s\"")
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<TimeStep, E> {
+                Ok(TimeStep::Fixed(Time::new(v as f64)))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<TimeStep, E> {
+                Ok(TimeStep::Fixed(Time::new(v as f64)))
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<TimeStep, E> {
+                if v.is_finite() {
+                    Ok(TimeStep::Fixed(Time::new(v)))
+                } else {
+                    Err(E::custom(format!("{v} is not a finite number")))
+                }
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<TimeStep, E> {
+                if v.trim() == "auto" {
+                    Ok(TimeStep::Auto)
+                } else {
+                    Time::parse(v).map(TimeStep::Fixed).map_err(E::custom)
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// `[contact]`: one model for every contact, particle–particle and particle–wall.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Contact {
+    /// Normal law (default `"hertz"`).
+    #[serde(default)]
+    pub normal: NormalChoice,
+    /// Tangential law (required).
+    pub tangential: TangentialChoice,
+    /// Rolling resistance (required).
+    pub rolling: RollingChoice,
+    /// Which angular velocity sets the direction of the constant rolling torque (default `"own"`,
+    /// as EDEM).
+    #[serde(default)]
+    pub rolling_omega: RollingOmegaChoice,
+    /// The lever arm of the rolling torque (default `"contact-distance"`, as EDEM).
+    #[serde(default)]
+    pub rolling_lever: RollingLeverChoice,
+    /// Which normal force enters the rolling torque (default `"total"`, as EDEM).
+    #[serde(default)]
+    pub rolling_normal_force: RollingNormalForceChoice,
+    /// EPSD rolling viscous damping ratio η_r ≥ 0; only with `rolling = "epsd"` (default 0.3,
+    /// Ai et al. 2011) [-].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rolling_damping: Option<f64>,
+    /// Tangential damping coefficient C_t ≥ 0 of the paper's eq. 7; only with
+    /// `tangential = "mindlin-deresiewicz"` (default: sqrt(5/6) × the normal damping ratio) [-].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tangential_damping: Option<f64>,
+    /// Let the normal dashpot pull at the end of a contact (EDEM, LIGGGHTS) instead of keeping
+    /// F_n ≥ 0 (default false).
+    #[serde(default)]
+    pub attractive_damping: bool,
+}
+
+/// `contact.normal`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NormalChoice {
+    /// Hertz with viscous damping from the restitution coefficient.
+    #[default]
+    Hertz,
+}
+
+/// `contact.tangential`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TangentialChoice {
+    /// EDEM's Hertz–Mindlin no-slip spring and dashpot.
+    MindlinNoSlip,
+    /// Mindlin & Deresiewicz (1953), the paper's eqs. 6–8.
+    MindlinDeresiewicz,
+}
+
+/// `contact.rolling`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RollingChoice {
+    /// Constant directional torque, the paper's eq. 9.
+    ConstantTorque,
+    /// Elastic–plastic spring–dashpot (Ai et al. 2011).
+    Epsd,
+    /// No rolling resistance.
+    None,
+}
+
+/// `contact.rolling_omega`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RollingOmegaChoice {
+    /// Each body's own angular velocity (EDEM).
+    #[default]
+    Own,
+    /// The relative angular velocity on the contact plane (LIGGGHTS `cdt`).
+    Relative,
+}
+
+/// `contact.rolling_lever`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RollingLeverChoice {
+    /// Distance from the contact point to the body's centre of mass (EDEM).
+    #[default]
+    ContactDistance,
+    /// Radius of the component sphere in contact.
+    SphereRadius,
+    /// The effective radius R* of the contact (LIGGGHTS `cdt`).
+    EffectiveRadius,
+}
+
+/// `contact.rolling_normal_force`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RollingNormalForceChoice {
+    /// Elastic plus damping, clamped at zero (EDEM).
+    #[default]
+    Total,
+    /// The elastic part only (LIGGGHTS `cdt`).
+    Elastic,
+}
+
+/// `[materials.NAME]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    /// Density, > 0 [kg/m³].
+    pub density: Density,
+    /// Young's modulus, > 0 [Pa].
+    pub youngs_modulus: Pressure,
+    /// Poisson ratio, in (−1, 0.5) [-].
+    pub poisson_ratio: f64,
+}
+
+/// `[[interactions]]`: the coefficients of one unordered pair of materials.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InteractionSpec {
+    /// The two material names (the same name twice for a material with itself).
+    pub materials: [String; 2],
+    /// Coefficient of restitution, in (0, 1] [-].
+    pub restitution: f64,
+    /// Coulomb sliding friction coefficient, ≥ 0 [-].
+    pub sliding_friction: f64,
+    /// Rolling friction coefficient, ≥ 0, dimensionless as in the paper's eq. 9 (default 0) [-].
+    #[serde(default)]
+    pub rolling_friction: f64,
+}
+
+/// `[shapes.NAME]`: a rigid shape, defined by exactly one of its alternative keys.
+///
+/// Today the one alternative is `spheres`; a generator (pellet chains) will be another key of the
+/// same table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShapeSpec {
+    /// `spheres = [[x, y, z, radius], ...]` in any frame the user likes [m].
+    Spheres(Vec<[Length; 4]>),
+}
+
+/// `[[particles]]`: one explicit particle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSpec {
+    /// Name of the shape.
+    pub shape: String,
+    /// Name of the material.
+    pub material: String,
+    /// Position of the shape's centre of mass [m].
+    pub position: [Length; 3],
+    /// Velocity of the centre of mass (default 0) [m/s].
+    #[serde(default)]
+    pub velocity: [Velocity; 3],
+    /// Angular velocity, world frame (default 0) [rad/s].
+    #[serde(default)]
+    pub angular_velocity: [AngularVelocity; 3],
+    /// Orientation of the shape's own frame as a quaternion [w, x, y, z], normalised on reading;
+    /// not zero (default identity) [-].
+    #[serde(default = "default_orientation")]
+    pub orientation: [f64; 4],
+}
+
+fn default_orientation() -> [f64; 4] {
+    [1.0, 0.0, 0.0, 0.0]
+}
+
+/// `[[particle_files]]`: spheres read from a CSV file of starting states.
+///
+/// The file has a header line naming the columns `x,y,z,vx,vy,vz,wx,wy,wz,radius` (in any order)
+/// and one sphere a row, in SI units. Every distinct radius becomes a sphere shape of its own.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleFileSpec {
+    /// Path of the CSV file, relative to the case file's folder.
+    pub file: String,
+    /// Name of the material of every particle in the file.
+    pub material: String,
+}
+
+/// `[[walls]]`: a rigid boundary with a name, a material and exactly one geometry.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    /// Name, unique among the walls.
+    pub name: String,
+    /// Name of the material.
+    pub material: String,
+    /// An infinite plane.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plane: Option<PlaneSpec>,
+    /// A flat disk.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disk: Option<DiskSpec>,
+    /// A finite cylinder surface (open ends).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cylinder: Option<CylinderSpec>,
+    /// A cone or frustum surface (open ends).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cone: Option<ConeSpec>,
+    /// A triangle mesh read from an STL file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<MeshSpec>,
+    /// Prescribed translation velocity (default 0) [m/s].
+    #[serde(default)]
+    pub velocity: [Velocity; 3],
+    /// Remove the wall at this simulated time, ≥ 0 [s].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub remove_at: Option<Time>,
+    /// Remove the wall when the particles have come to rest.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub remove_when_at_rest: Option<AtRestSpec>,
+}
+
+/// The geometry keys of a wall.
+pub const WALL_GEOMETRY_KEYS: [&str; 5] = ["plane", "disk", "cylinder", "cone", "mesh"];
+
+impl WallSpec {
+    /// The geometry keys this wall gives.
+    pub fn geometry_keys(&self) -> Vec<&'static str> {
+        let given = [
+            self.plane.is_some(),
+            self.disk.is_some(),
+            self.cylinder.is_some(),
+            self.cone.is_some(),
+            self.mesh.is_some(),
+        ];
+        WALL_GEOMETRY_KEYS
+            .iter()
+            .zip(given)
+            .filter(|(_, g)| *g)
+            .map(|(k, _)| *k)
+            .collect()
+    }
+}
+
+/// `plane = { point, normal }`: infinite; particles live on the normal's side.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneSpec {
+    /// A point of the plane [m].
+    pub point: [Length; 3],
+    /// Normal, towards the particles; not zero (normalised on reading) [-].
+    pub normal: [f64; 3],
+}
+
+/// `disk = { centre, normal, radius }`: a flat disk, touched from both sides.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiskSpec {
+    /// Centre [m].
+    pub centre: [Length; 3],
+    /// Normal; not zero [-].
+    pub normal: [f64; 3],
+    /// Radius, > 0 [m].
+    pub radius: Length,
+}
+
+/// Which side of a curved wall the particles are on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SideChoice {
+    /// Inside (a container, a funnel).
+    Inner,
+    /// Outside (an obstacle, a rod).
+    Outer,
+}
+
+/// `cylinder = { base_centre, axis, radius, length, side }`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CylinderSpec {
+    /// Centre of the base circle [m].
+    pub base_centre: [Length; 3],
+    /// Axis direction, from the base towards the top; not zero [-].
+    pub axis: [f64; 3],
+    /// Radius, > 0 [m].
+    pub radius: Length,
+    /// Length along the axis, > 0 [m].
+    pub length: Length,
+    /// Which side the particles are on (required).
+    pub side: SideChoice,
+}
+
+/// `cone = { base_centre, axis, radius_bottom, radius_top, length, side }`: a cone or frustum.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConeSpec {
+    /// Centre of the base (bottom) circle [m].
+    pub base_centre: [Length; 3],
+    /// Axis direction, from the bottom towards the top; not zero [-].
+    pub axis: [f64; 3],
+    /// Radius at the base, ≥ 0 [m].
+    pub radius_bottom: Length,
+    /// Radius at the top, ≥ 0; not both radii zero [m].
+    pub radius_top: Length,
+    /// Length along the axis, > 0 [m].
+    pub length: Length,
+    /// Which side the particles are on (required).
+    pub side: SideChoice,
+}
+
+/// `mesh = { file, scale }`: a triangle mesh from an STL file (ASCII or binary).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshSpec {
+    /// Path of the STL file, relative to the case file's folder.
+    pub file: String,
+    /// Factor from the file's coordinates to metres, > 0 (default 1; 0.001 for a file in mm) [-].
+    #[serde(default = "default_scale")]
+    pub scale: f64,
+}
+
+fn default_scale() -> f64 {
+    1.0
+}
+
+/// `remove_when_at_rest = { kinetic_energy_per_mass, after }`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AtRestSpec {
+    /// Rest threshold: the particles' kinetic energy per unit mass, > 0 (default 1e-4) [J/kg].
+    #[serde(default = "default_rest_energy")]
+    pub kinetic_energy_per_mass: SpecificEnergy,
+    /// No earlier than this simulated time, ≥ 0 (default 0) [s].
+    #[serde(default)]
+    pub after: Time,
+}
+
+fn default_rest_energy() -> SpecificEnergy {
+    SpecificEnergy::new(1e-4)
+}
+
+/// `[output]`: what to write; nothing by default.
+#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// `states = { every, file }`: the CSV of particle states of the spec.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub states: Option<StatesSpec>,
+    /// `vtk = { every, folder }`: a VTK series for ParaView.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vtk: Option<VtkSpec>,
+}
+
+/// `[output] states`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StatesSpec {
+    /// Interval between rows of states, > 0 [s].
+    pub every: Time,
+    /// File name, relative to the output folder (default `"states.csv"`).
+    #[serde(default = "default_states_file")]
+    pub file: String,
+}
+
+fn default_states_file() -> String {
+    "states.csv".into()
+}
+
+/// `[output] vtk`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VtkSpec {
+    /// Interval between frames, > 0 [s].
+    pub every: Time,
+    /// Folder name, relative to the output folder (default `"vtk"`).
+    #[serde(default = "default_vtk_folder")]
+    pub folder: String,
+}
+
+fn default_vtk_folder() -> String {
+    "vtk".into()
+}
