@@ -2,6 +2,7 @@
 
 pub mod errors;
 pub mod schema;
+pub mod stl;
 pub mod units;
 
 mod document;
