@@ -6,7 +6,8 @@
 //! every problem of the item too, the offending key is taken out of a copy of the item and the
 //! item is read again, until it reads or nothing more can be taken out.
 
-use std::collections::{BTreeSet, HashMap};
+use std::borrow::Cow;
+use std::collections::HashMap;
 use std::ops::Range;
 
 use serde::de::{DeserializeOwned, IntoDeserializer};
@@ -19,7 +20,7 @@ use crate::errors::{CaseError, CaseErrors, ErrorKind, Location, nearest};
 pub(crate) struct Document<'a> {
     text: &'a str,
     file: String,
-    root: Spanned<DeValue<'a>>,
+    root: DeTable<'a>,
     keys: HashMap<String, Range<usize>>,
 }
 
@@ -121,29 +122,6 @@ fn render(base: &str, segments: &[Segment]) -> String {
     p
 }
 
-/// Removes the innermost key of `segments` from `value`; returns whether a key was removed.
-fn remove(value: &mut Spanned<DeValue<'_>>, segments: &[Segment]) -> bool {
-    let Some(last_key) = segments.iter().rposition(|s| matches!(s, Segment::Key(_))) else {
-        return false;
-    };
-    let mut node = value;
-    for s in &segments[..last_key] {
-        let next = match (node.get_mut(), s) {
-            (DeValue::Table(t), Segment::Key(k)) => t.get_mut(k.as_str()),
-            (DeValue::Array(a), Segment::Index(i)) => a.get_mut(*i),
-            _ => None,
-        };
-        match next {
-            Some(n) => node = n,
-            None => return false,
-        }
-    }
-    match (node.get_mut(), &segments[last_key]) {
-        (DeValue::Table(t), Segment::Key(k)) => t.remove(k.as_str()).is_some(),
-        _ => false,
-    }
-}
-
 /// The backquoted names of a serde message such as "expected one of `a`, `b`".
 fn quoted_names(text: &str) -> Vec<String> {
     text.split('`')
@@ -168,6 +146,39 @@ fn did_you_mean(word: &str, known: &[String]) -> String {
         Some(k) => format!("; did you mean `{k}`?"),
         None => String::new(),
     }
+}
+
+/// serde's names of types in plain words.
+fn plain_types(message: &str) -> String {
+    let mut m = message.to_string();
+    for (from, to) in [
+        ("expected f64", "expected a number"),
+        ("expected u64", "expected a whole number >= 0"),
+        ("expected i64", "expected a whole number"),
+        ("expected a sequence", "expected an array"),
+        ("expected a map", "expected a table"),
+        ("expected a borrowed string", "expected a string"),
+        ("sequence", "array"),
+    ] {
+        m = m.replace(from, to);
+    }
+    if let Some(i) = m.find("expected struct ") {
+        m.truncate(i);
+        m.push_str("expected a table");
+    }
+    m
+}
+
+/// The innermost key name of a path, for messages.
+fn last_key(segments: &[Segment]) -> String {
+    segments
+        .iter()
+        .rev()
+        .find_map(|s| match s {
+            Segment::Key(k) => Some(k.clone()),
+            Segment::Index(_) => None,
+        })
+        .unwrap_or_default()
 }
 
 fn list(names: &[String]) -> String {
@@ -201,10 +212,9 @@ impl<'a> Document<'a> {
             }
             return Err(out);
         }
-        let span = table.span();
-        let root = Spanned::new(span, DeValue::Table(table.into_inner()));
+        let root = table.into_inner();
         let mut keys = HashMap::new();
-        index_keys(&root, "", &mut keys);
+        index_table(&root, "", &mut keys);
         Ok(Self {
             text,
             file: file.to_string(),
@@ -215,10 +225,7 @@ impl<'a> Document<'a> {
 
     /// The root table.
     pub(crate) fn root(&self) -> &DeTable<'a> {
-        match self.root.get_ref() {
-            DeValue::Table(t) => t,
-            _ => unreachable!("the root of a document is a table"),
-        }
+        &self.root
     }
 
     /// The file label used in messages.
@@ -258,7 +265,14 @@ impl<'a> Document<'a> {
     }
 
     /// Reads `value` (found at `path`) as a `T`, collecting every problem into `errors`.
-    /// Returns `None` when there was any problem.
+    /// Returns `None` when a value was bad or missing; an item whose only problems were unknown
+    /// keys is returned as mended (its problems are in `errors`), so that it is still validated.
+    ///
+    /// serde stops at the first error, so after each one the item is mended and read again: an
+    /// unknown key is taken out (or, when it is near a known key, read on as that key, so that its
+    /// value is still checked and its absence not reported twice); a bad value, or a missing key,
+    /// is stood in for by a placeholder of whatever type reads, so that the other keys are still
+    /// checked. Placeholders never reach the caller: an item with any problem returns `None`.
     pub(crate) fn item<T: DeserializeOwned>(
         &self,
         value: &Spanned<DeValue<'a>>,
@@ -266,18 +280,42 @@ impl<'a> Document<'a> {
         errors: &mut Vec<CaseError>,
     ) -> Option<T> {
         let mut work = value.clone();
-        let mut removed: BTreeSet<String> = BTreeSet::new();
-        let mut failed = false;
-        for _ in 0..200 {
+        let mut placeholders: HashMap<String, Placeholder> = HashMap::new();
+        let mut stood_in = false;
+        for _ in 0..MAX_ATTEMPTS {
             let e = match T::deserialize(work.clone().into_deserializer()) {
-                Ok(t) => return (!failed).then_some(t),
+                // Mended only by taking out or renaming misspelt keys, the item holds the user's
+                // values, so it is still validated (its problems are already recorded).
+                Ok(t) => return (!stood_in).then_some(t),
                 Err(e) => e,
             };
-            failed = true;
             let span = e.span().unwrap_or(value.span());
             let (segments, on_key) = locate(&work, &span);
             let full = render(path, &segments);
             let message = e.message().trim().to_string();
+
+            // A placeholder that does not read: try the next one.
+            if let Some((at, p)) = placeholders
+                .iter_mut()
+                .find(|(at, _)| within(&full, at))
+                .map(|(at, p)| (at.clone(), p))
+            {
+                let next = p.next(span.clone());
+                let done = match next {
+                    Some(v) => set(&mut work, &p.table, &p.key, Some(v)),
+                    None => {
+                        set(&mut work, &p.table, &p.key, None);
+                        false
+                    }
+                };
+                if !done {
+                    // Nothing stands in for it: the reading of this item ends here.
+                    let _ = at;
+                    break;
+                }
+                continue;
+            }
+
             let location = Some(Location::of_offset(self.text, span.start));
             let mut push = |kind, key: String, message: String, hint: Option<String>| {
                 errors.push(CaseError {
@@ -290,70 +328,73 @@ impl<'a> Document<'a> {
                 })
             };
             // The table the problem is in, for messages.
-            let table_of = |segments: &[Segment]| {
-                let n = segments.len().saturating_sub(1);
-                render(path, &segments[..n])
+            let n = segments.len().saturating_sub(1);
+            let table = render(path, &segments[..n]);
+            let unknown_key = |name: &str, expected: &[String]| {
+                format!(
+                    "unknown key `{name}` in {}{}",
+                    table_name(&table),
+                    did_you_mean(name, expected)
+                )
             };
-            if message.starts_with("unknown field `") {
+            let mut variants = Vec::new();
+            let fix = if message.starts_with("unknown field `") {
                 let (name, expected) = name_and_expected(&message);
-                let table = table_of(&segments);
                 push(
                     ErrorKind::UnknownKey,
                     full.clone(),
-                    format!(
-                        "unknown key `{name}` in {}{}",
-                        table_name(&table),
-                        did_you_mean(&name, &expected)
-                    ),
+                    unknown_key(&name, &expected),
                     Some(if expected.is_empty() {
                         "this table takes no keys".into()
                     } else {
-                        format!("the keys of {} are: {}", table_name(&table), list(&expected))
+                        format!(
+                            "the keys of {} are: {}",
+                            table_name(&table),
+                            list(&expected)
+                        )
                     }),
                 );
+                Fix::Rename(nearest(&name, expected.iter().map(String::as_str)).map(str::to_string))
             } else if message.starts_with("missing field `") {
                 let (name, _) = name_and_expected(&message);
-                if removed.contains(&join(&full, &name)) {
-                    // Already reported as a bad value.
-                    break;
-                }
                 push(
                     ErrorKind::MissingKey,
                     join(&full, &name),
                     format!("missing key `{name}` in {}", table_name(&full)),
                     Some(format!("add `{name} = ...` to {}", table_name(&full))),
                 );
-                break;
+                Fix::Insert(name)
             } else if message.starts_with("unknown variant `") {
                 let (name, expected) = name_and_expected(&message);
                 if on_key {
-                    let table = table_of(&segments);
                     push(
                         ErrorKind::UnknownKey,
                         full.clone(),
-                        format!(
-                            "unknown key `{name}` in {}{}",
-                            table_name(&table),
-                            did_you_mean(&name, &expected)
-                        ),
+                        unknown_key(&name, &expected),
                         Some(format!(
                             "{} is defined by one of: {}",
                             table_name(&table),
                             list(&expected)
                         )),
                     );
+                    Fix::Rename(
+                        nearest(&name, expected.iter().map(String::as_str)).map(str::to_string),
+                    )
                 } else {
                     push(
                         ErrorKind::InvalidValue,
                         full.clone(),
-                        format!("`{name}` is not a choice here{}", did_you_mean(&name, &expected)),
+                        format!(
+                            "`{name}` is not a choice for `{}`{}",
+                            last_key(&segments),
+                            did_you_mean(&name, &expected)
+                        ),
                         Some(format!("the choices are: {}", list(&expected))),
                     );
+                    variants = expected;
+                    Fix::Replace
                 }
             } else if message.starts_with("wanted exactly 1 element") {
-                if !removed.is_empty() {
-                    break;
-                }
                 let none = message.contains("found 0");
                 push(
                     ErrorKind::InvalidValue,
@@ -363,45 +404,220 @@ impl<'a> Document<'a> {
                         table_name(&full),
                         if none { "none" } else { "more than one" }
                     ),
-                    full.starts_with("shapes.")
-                        .then(|| "a shape is defined by `spheres = [[x, y, z, radius], ...]`".into()),
+                    full.starts_with("shapes.").then(|| {
+                        "a shape is defined by `spheres = [[x, y, z, radius], ...]`".into()
+                    }),
                 );
-                break;
+                Fix::Stop
             } else {
-                let (kind, text) = if let Some(rest) = message.strip_prefix("invalid type: ") {
-                    (ErrorKind::InvalidValue, format!("wrong type: {rest}"))
+                let text = if let Some(rest) = message.strip_prefix("invalid type: ") {
+                    format!("wrong type: {}", plain_types(rest))
                 } else if let Some(rest) = message.strip_prefix("invalid length ") {
-                    (ErrorKind::InvalidValue, format!("wrong number of elements: {rest}"))
+                    format!("wrong number of elements: {rest}")
+                } else if let Some(rest) = message.strip_prefix("invalid value: ") {
+                    format!("invalid value: {}", plain_types(rest))
                 } else {
-                    (ErrorKind::InvalidValue, message.clone())
+                    message.clone()
                 };
-                push(kind, full.clone(), text, None);
-            }
-            // Take the offending key out and read the item again.
-            let innermost = segments
-                .iter()
-                .rposition(|s| matches!(s, Segment::Key(_)))
-                .map(|i| render(path, &segments[..=i]));
-            if !remove(&mut work, &segments) {
+                push(ErrorKind::InvalidValue, full.clone(), text, None);
+                Fix::Replace
+            };
+
+            // Mend the item and read it again.
+            let innermost = segments.iter().rposition(|s| matches!(s, Segment::Key(_)));
+            stood_in |= matches!(fix, Fix::Insert(_) | Fix::Replace);
+            let mended = match fix {
+                Fix::Stop => false,
+                Fix::Rename(to) => match innermost {
+                    Some(i) => rename(&mut work, &segments[..i], &segments[i], to),
+                    None => false,
+                },
+                Fix::Insert(name) => {
+                    let key = Segment::Key(name);
+                    let mut p = Placeholder::new(segments.clone(), key.clone(), Vec::new());
+                    let at = render(
+                        path,
+                        &[segments.as_slice(), std::slice::from_ref(&key)].concat(),
+                    );
+                    let done = match p.next(span.clone()) {
+                        Some(v) => set(&mut work, &segments, &key, Some(v)),
+                        None => false,
+                    };
+                    placeholders.insert(at, p);
+                    done
+                }
+                Fix::Replace => match innermost {
+                    Some(i) => {
+                        let key = segments[i].clone();
+                        let table = segments[..i].to_vec();
+                        let at = render(path, &segments[..=i]);
+                        let mut p = Placeholder::new(table.clone(), key.clone(), variants);
+                        let done = match p.next(span.clone()) {
+                            Some(v) => set(&mut work, &table, &key, Some(v)),
+                            None => false,
+                        };
+                        placeholders.insert(at, p);
+                        done
+                    }
+                    None => false,
+                },
+            };
+            if !mended {
                 break;
-            }
-            if let Some(k) = innermost {
-                removed.insert(k);
             }
         }
         None
     }
 }
 
+/// Attempts at reading one item before giving up on finding more of its problems.
+const MAX_ATTEMPTS: usize = 400;
+
+/// How to mend an item after a problem.
+enum Fix {
+    /// Nothing to mend: stop reading the item.
+    Stop,
+    /// Take the key out, or read it on under the given name.
+    Rename(Option<String>),
+    /// Insert a placeholder for this missing key.
+    Insert(String),
+    /// Replace the value of the innermost key by a placeholder.
+    Replace,
+}
+
+/// Values tried, in turn, in place of a bad or missing value.
+const CANDIDATES: [&str; 9] = [
+    "1",
+    "\"x\"",
+    "[1, 1, 1]",
+    "[1, 1, 1, 1]",
+    "[\"x\", \"x\"]",
+    "true",
+    "[[1, 1, 1, 1]]",
+    "{}",
+    "[]",
+];
+
+/// A stand-in for a bad or missing value of one key.
+struct Placeholder {
+    table: Vec<Segment>,
+    key: Segment,
+    /// Choices of an enum, tried first.
+    variants: Vec<String>,
+    next: usize,
+}
+
+impl Placeholder {
+    fn new(table: Vec<Segment>, key: Segment, variants: Vec<String>) -> Self {
+        Self {
+            table,
+            key,
+            variants,
+            next: 0,
+        }
+    }
+
+    /// The next value to try, if any is left.
+    fn next<'a>(&mut self, span: Range<usize>) -> Option<Spanned<DeValue<'a>>> {
+        let k = self.next;
+        self.next += 1;
+        if let Some(v) = self.variants.get(k) {
+            return Some(Spanned::new(span, DeValue::String(Cow::Owned(v.clone()))));
+        }
+        let literal = CANDIDATES.get(k - self.variants.len())?;
+        let v = DeValue::parse(literal).ok()?;
+        Some(Spanned::new(span, v.into_inner()))
+    }
+}
+
+/// Whether the path `inner` is `outer` or lies inside it.
+fn within(inner: &str, outer: &str) -> bool {
+    inner == outer
+        || inner
+            .strip_prefix(outer)
+            .is_some_and(|rest| rest.starts_with(['.', '[']))
+}
+
+/// The node at `segments` below `value`.
+fn node_mut<'v, 'a>(
+    value: &'v mut Spanned<DeValue<'a>>,
+    segments: &[Segment],
+) -> Option<&'v mut Spanned<DeValue<'a>>> {
+    let mut node = value;
+    for s in segments {
+        node = match (node.get_mut(), s) {
+            (DeValue::Table(t), Segment::Key(k)) => t.get_mut(k.as_str())?,
+            (DeValue::Array(a), Segment::Index(i)) => a.get_mut(*i)?,
+            _ => return None,
+        };
+    }
+    Some(node)
+}
+
+/// Sets (or, with `None`, removes) `key` in the table at `table`; returns whether it could.
+fn set<'a>(
+    value: &mut Spanned<DeValue<'a>>,
+    table: &[Segment],
+    key: &Segment,
+    to: Option<Spanned<DeValue<'a>>>,
+) -> bool {
+    let (Some(node), Segment::Key(k)) = (node_mut(value, table), key) else {
+        return false;
+    };
+    let span = node.span();
+    let DeValue::Table(t) = node.get_mut() else {
+        return false;
+    };
+    match to {
+        Some(v) => {
+            let key_span = t
+                .get_key_value(k.as_str())
+                .map(|(key, _)| key.span())
+                .unwrap_or(span);
+            t.remove(k.as_str());
+            t.insert(Spanned::new(key_span, Cow::Owned(k.clone())), v);
+            true
+        }
+        None => t.remove(k.as_str()).is_some(),
+    }
+}
+
+/// Takes `key` out of the table at `table`, or moves its value to `to` where that key is not in
+/// the table already; returns whether the key was there.
+fn rename(
+    value: &mut Spanned<DeValue<'_>>,
+    table: &[Segment],
+    key: &Segment,
+    to: Option<String>,
+) -> bool {
+    let (Some(node), Segment::Key(k)) = (node_mut(value, table), key) else {
+        return false;
+    };
+    let DeValue::Table(t) = node.get_mut() else {
+        return false;
+    };
+    let Some((old, v)) = t.remove_entry(k.as_str()) else {
+        return false;
+    };
+    if let Some(new) = to
+        && !t.contains_key(new.as_str())
+    {
+        t.insert(Spanned::new(old.span(), Cow::Owned(new)), v);
+    }
+    true
+}
+
+fn index_table(t: &DeTable<'_>, path: &str, keys: &mut HashMap<String, Range<usize>>) {
+    for (k, v) in t.iter() {
+        let p = join(path, k.get_ref());
+        keys.insert(p.clone(), k.span());
+        index_keys(v, &p, keys);
+    }
+}
+
 fn index_keys(value: &Spanned<DeValue<'_>>, path: &str, keys: &mut HashMap<String, Range<usize>>) {
     match value.get_ref() {
-        DeValue::Table(t) => {
-            for (k, v) in t.iter() {
-                let p = join(path, k.get_ref());
-                keys.insert(p.clone(), k.span());
-                index_keys(v, &p, keys);
-            }
-        }
+        DeValue::Table(t) => index_table(t, path, keys),
         DeValue::Array(a) => {
             for (i, v) in a.iter().enumerate() {
                 if matches!(v.get_ref(), DeValue::Table(_) | DeValue::Array(_)) {
@@ -431,27 +647,46 @@ mod tests {
     #[test]
     fn every_problem_of_one_item_is_reported() {
         let (m, errors) = read::<std::collections::BTreeMap<String, MaterialSpec>>(
-            "[materials.glass]\ndesnity = 2800\nyoungs_modulus = \"5 s\"\npoisson_ratio = 0.2\ncolour = 1\n",
+            "[materials.glass]\ndesnity = 2800\nyoungs_modulus = \"5 s\"\ncolour = 1\n",
             "materials",
         );
         assert!(m.is_none());
         let text: Vec<String> = errors.iter().map(|e| e.to_string()).collect();
         assert_eq!(errors.len(), 4, "{text:#?}");
-        assert!(text[0].contains("unknown key `colour` in [materials.glass]"), "{text:#?}");
         assert!(
-            text.iter()
-                .any(|t| t.contains("unknown key `desnity` in [materials.glass]; did you mean `density`?")),
+            text[0].contains("unknown key `colour` in [materials.glass]"),
             "{text:#?}"
         );
-        assert!(text.iter().any(|t| t.contains("t.toml:3:")
-            && t.contains("materials.glass.youngs_modulus")
-            && t.contains("is a time")), "{text:#?}");
-        assert!(text.iter().any(|t| t.contains("missing key `density`")), "{text:#?}");
+        assert!(
+            text.iter().any(|t| t
+                .contains("unknown key `desnity` in [materials.glass]; did you mean `density`?")),
+            "{text:#?}"
+        );
+        assert!(
+            text.iter().any(|t| t.contains("t.toml:3:")
+                && t.contains("materials.glass.youngs_modulus")
+                && t.contains("is a time")),
+            "{text:#?}"
+        );
+        assert!(
+            text.iter()
+                .any(|t| t.contains("missing key `poisson_ratio`")),
+            "{text:#?}"
+        );
+        // The misspelt `density` is not reported missing as well.
+        assert!(
+            !text.iter().any(|t| t.contains("missing key `density`")),
+            "{text:#?}"
+        );
     }
 
     #[test]
     fn paths_locate_lines() {
-        let doc = Document::parse("[simulation]\nduration = 1\n\n[[walls]]\nname = \"a\"\n", "t").unwrap();
+        let doc = Document::parse(
+            "[simulation]\nduration = 1\n\n[[walls]]\nname = \"a\"\n",
+            "t",
+        )
+        .unwrap();
         assert_eq!(doc.location("simulation.duration").unwrap().line, 2);
         assert_eq!(doc.location("walls[0].name").unwrap().line, 5);
         assert_eq!(doc.location("walls[0].plane.normal").unwrap().line, 4);
@@ -459,7 +694,9 @@ mod tests {
 
     #[test]
     fn syntax_errors_have_lines() {
-        let e = Document::parse("[simulation]\nduration = = 1\n", "t.toml").err().unwrap();
+        let e = Document::parse("[simulation]\nduration = = 1\n", "t.toml")
+            .err()
+            .unwrap();
         assert_eq!(e.errors[0].location.unwrap().line, 2);
         assert_eq!(e.errors[0].kind, ErrorKind::Syntax);
     }

@@ -273,9 +273,7 @@ mod tests {
             column: Some(1),
         });
         let b = CaseError::new(ErrorKind::MissingKey, "simulation", "missing").with_hint("add it");
-        let all = CaseErrors {
-            errors: vec![a, b],
-        };
+        let all = CaseErrors { errors: vec![a, b] };
         assert_eq!(
             all.to_string(),
             "c.toml:3:1: materials.glass.density: is 0\nsimulation: missing; hint: add it"

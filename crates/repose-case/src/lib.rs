@@ -1,8 +1,130 @@
 //! repose-case: case files for repose.
+//!
+//! A case file is TOML (the contract is `spec/case-file.md`). This crate reads it through a serde
+//! schema with `deny_unknown_fields` everywhere ([`schema`]), accepts physical values as SI numbers
+//! or strings with units ([`units`]), validates it — collecting every problem, each with its key
+//! path, line and a hint ([`errors`]) — and builds the engine's [`World`](repose_dem::world::World)
+//! with its step settings ([`build`]).
+//!
+//! ```
+//! let case = repose_case::parse(
+//!     r#"
+//!     [simulation]
+//!     duration = "1 ms"
+//!     [contact]
+//!     tangential = "mindlin-no-slip"
+//!     rolling = "constant-torque"
+//!     [materials.glass]
+//!     density = "2800 kg/m^3"
+//!     youngs_modulus = "48 GPa"
+//!     poisson_ratio = 0.2
+//!     [[interactions]]
+//!     materials = ["glass", "glass"]
+//!     restitution = 0.5
+//!     sliding_friction = 0.3
+//!     [shapes.ball]
+//!     spheres = [[0, 0, 0, "10 mm"]]
+//!     [[particles]]
+//!     shape = "ball"
+//!     material = "glass"
+//!     position = [0, 0, 0.1]
+//!     "#,
+//!     std::path::Path::new("."),
+//!     "example",
+//! )
+//! .unwrap();
+//! assert_eq!(case.world.bodies.len(), 1);
+//! assert!((case.time_step_rayleigh_fraction - 0.2).abs() < 1e-12);
+//! ```
 
+pub mod build;
+pub mod csv;
 pub mod errors;
 pub mod schema;
 pub mod stl;
 pub mod units;
 
 mod document;
+mod read;
+mod validate;
+
+use std::path::Path;
+
+pub use build::{Case, OutputSettings, RayleighTime, StatesOutput, VtkOutput};
+pub use errors::{CaseError, CaseErrors, ErrorKind, Location};
+
+/// Reads, validates and builds the case file at `path`. Relative paths inside it (particle and
+/// mesh files) are read from its folder; the case name is the file's stem.
+///
+/// # Errors
+/// Every problem found, including a case file that cannot be read.
+pub fn load(path: &Path) -> Result<Case, CaseErrors> {
+    let label = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| CaseError {
+        kind: ErrorKind::Io,
+        file: label.clone(),
+        location: None,
+        key: String::new(),
+        message: format!("cannot read the case file {label}: {e}"),
+        hint: None,
+    })?;
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "case".into());
+    let base_dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    parse_labelled(&text, base_dir, &name, &label)
+}
+
+/// Reads, validates and builds a case from its TOML `text`; relative paths inside it are read
+/// from `base_dir`, and `name` is the case name (also used to label messages).
+///
+/// # Errors
+/// Every problem found.
+pub fn parse(text: &str, base_dir: &Path, name: &str) -> Result<Case, CaseErrors> {
+    parse_labelled(text, base_dir, name, name)
+}
+
+fn parse_labelled(
+    text: &str,
+    base_dir: &Path,
+    name: &str,
+    label: &str,
+) -> Result<Case, CaseErrors> {
+    let doc = document::Document::parse(text, label)?;
+    let mut problems = validate::Problems::new(&doc);
+    let partial = read::read(&doc, &mut problems.errors);
+    validate::check_ranges(&partial, &mut problems);
+    validate::check_references(&partial, &mut problems);
+    let case = build::build(&partial, base_dir, name, &mut problems);
+    let mut errors = problems.errors;
+    match case {
+        Some(mut case) if errors.is_empty() => {
+            case.warnings = problems.warnings.iter().map(|w| w.to_string()).collect();
+            Ok(case)
+        }
+        _ => {
+            // In the order of the file: the case file's problems by line, then the others.
+            errors.sort_by_key(|e| {
+                (
+                    e.file != doc.file(),
+                    e.file.clone(),
+                    e.location.is_none(),
+                    e.location.map(|l| (l.line, l.column)),
+                )
+            });
+            errors.dedup();
+            if errors.is_empty() {
+                errors.push(CaseError::new(
+                    ErrorKind::InvalidValue,
+                    "",
+                    "the case could not be built",
+                ));
+            }
+            Err(CaseErrors { errors })
+        }
+    }
+}

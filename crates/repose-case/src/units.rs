@@ -170,7 +170,9 @@ pub enum UnitError {
         reason: &'static str,
     },
     /// The unit has the wrong dimension for the key.
-    #[error("`{text}` is {found_article}{found}, but this key takes {expected_article}{expected}; write it like `{example}`, or as a bare number in {si}")]
+    #[error(
+        "`{text}` is {found_article}{found}, but this key takes {expected_article}{expected}; write it like `{example}`, or as a bare number in {si}"
+    )]
     WrongDimension {
         /// The string given.
         text: String,
@@ -630,7 +632,10 @@ mod tests {
         assert!(close(Density::parse("1227 kg m^-3").unwrap().si(), 1227.0));
         assert!(close(Density::parse("1227 kg/m³").unwrap().si(), 1227.0));
         assert!(close(Acceleration::parse("9.81 m/s^2").unwrap().si(), 9.81));
-        assert!(close(Acceleration::parse("-9.81 m/s**2").unwrap().si(), -9.81));
+        assert!(close(
+            Acceleration::parse("-9.81 m/s**2").unwrap().si(),
+            -9.81
+        ));
         assert!(close(
             Angle::parse("30 deg").unwrap().si(),
             std::f64::consts::PI / 6.0
@@ -644,7 +649,10 @@ mod tests {
         assert!(close(Time::parse("3 ms").unwrap().si(), 3e-3));
         assert!(close(Length::parse("25 µm").unwrap().si(), 25e-6));
         assert!(close(Pressure::parse("2 N/mm^2").unwrap().si(), 2e6));
-        assert!(close(SpecificEnergy::parse("1e-4 J/kg").unwrap().si(), 1e-4));
+        assert!(close(
+            SpecificEnergy::parse("1e-4 J/kg").unwrap().si(),
+            1e-4
+        ));
         assert!(close(SpecificEnergy::parse("1 m^2/s^2").unwrap().si(), 1.0));
         assert!(close(Velocity::parse("3.6 km/h").unwrap().si(), 1.0));
         assert!(close(Pressure::parse("1 kg/m/s^2").unwrap().si(), 1.0));

@@ -1,0 +1,787 @@
+//! Building the engine's world from a case that read: materials and shapes resolved to ids, the
+//! pair table, bodies from explicit particles and particle files, walls, the time step from the
+//! Rayleigh times, and the fully resolved case as TOML.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+use glam::{DQuat, DVec3};
+use repose_dem::body::{principal_frame, union_of_spheres};
+use repose_dem::contact::{
+    ContactModel, Normal, Rolling, RollingLever, RollingNormalForce, RollingOmega, Tangential,
+};
+use repose_dem::ids::{MaterialId, ShapeId};
+use repose_dem::material::{Interaction, Material, PairTable};
+use repose_dem::shape::Shape;
+use repose_dem::stepper::StepSettings;
+use repose_dem::timestep::rayleigh_time;
+use repose_dem::walls::{Cone, Cylinder, Disk, Plane, Side, WallGeometry};
+use repose_dem::world::{BodyState, Removal, Wall, World};
+
+use crate::csv::{CsvSphere, read_particle_file};
+use crate::document::{index, join};
+use crate::errors::{CaseError, ErrorKind};
+use crate::read::Partial;
+use crate::schema::{
+    CaseFile, Contact, RollingChoice, RollingLeverChoice, RollingNormalForceChoice,
+    RollingOmegaChoice, ShapeSpec, SideChoice, TangentialChoice, TimeStep, WallSpec,
+};
+use crate::units::{Length, si3};
+use crate::validate::{Problems, num};
+
+/// Steps between NaN and wall-removal checks.
+pub const CHECK_EVERY: u64 = 100;
+/// Default neighbour skin as a fraction of the smallest sphere diameter [-].
+pub const SKIN_FRACTION_OF_DIAMETER: f64 = 0.1;
+/// Neighbour skin when there are no spheres at all [m].
+pub const SKIN_WITHOUT_SPHERES: f64 = 1e-3;
+/// A time step above this fraction of the smallest Rayleigh time draws a warning (the upper end
+/// of EDEM's usual 10–40 %) [-].
+pub const TIME_STEP_WARNING_FRACTION: f64 = 0.4;
+/// A time step above this fraction of the smallest Rayleigh time is refused [-].
+pub const TIME_STEP_LIMIT_FRACTION: f64 = 1.0;
+/// Default EPSD rolling damping ratio η_r (Ai et al. 2011) [-].
+pub const DEFAULT_ROLLING_DAMPING: f64 = 0.3;
+/// Overlapping particle pairs reported one by one before the rest are counted.
+const MAX_OVERLAP_REPORTS: usize = 20;
+
+/// The Rayleigh time of the smallest sphere of one particle material.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RayleighTime {
+    /// Material name.
+    pub material: String,
+    /// Material id in the world.
+    pub material_id: MaterialId,
+    /// Radius of its smallest sphere [m].
+    pub radius: f64,
+    /// Rayleigh time of that sphere [s].
+    pub time: f64,
+}
+
+/// `[output] states`, resolved.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StatesOutput {
+    /// Interval between rows [s].
+    pub every: f64,
+    /// File, relative to the output folder.
+    pub file: PathBuf,
+}
+
+/// `[output] vtk`, resolved.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VtkOutput {
+    /// Interval between frames [s].
+    pub every: f64,
+    /// Folder, relative to the output folder.
+    pub folder: PathBuf,
+}
+
+/// What to write during the run.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct OutputSettings {
+    /// The states CSV, if asked for.
+    pub states: Option<StatesOutput>,
+    /// The VTK series, if asked for.
+    pub vtk: Option<VtkOutput>,
+}
+
+/// A case ready to run: the world, the settings of the time loop and what to write.
+#[derive(Clone, Debug)]
+pub struct Case {
+    /// The case name (the case file's stem).
+    pub name: String,
+    /// The folder that relative paths of the case file are read from.
+    pub base_dir: PathBuf,
+    /// The world at t = 0: materials, pair table, shapes, bodies (explicit particles first, in
+    /// file order, then the particle files' rows) and walls.
+    pub world: World,
+    /// Time step [s], neighbour skin [m], overlap limit and check interval.
+    pub settings: StepSettings,
+    /// Simulated time to run [s].
+    pub duration: f64,
+    /// Seed of every random choice.
+    pub seed: u64,
+    /// The `time_step_fraction` of the case (used when the step is `"auto"`) [-].
+    pub time_step_fraction: f64,
+    /// Whether the step was chosen automatically.
+    pub time_step_auto: bool,
+    /// Rayleigh time of the smallest sphere of each particle material, in material order.
+    pub rayleigh_times: Vec<RayleighTime>,
+    /// The smallest of [`Self::rayleigh_times`] [s].
+    pub min_rayleigh_time: f64,
+    /// The time step as a fraction of [`Self::min_rayleigh_time`] [-].
+    pub time_step_rayleigh_fraction: f64,
+    /// What to write.
+    pub output: OutputSettings,
+    /// Warnings: things that run, but probably not as meant. One line each.
+    pub warnings: Vec<String>,
+    /// The case with every default filled in, all values SI, paths as read.
+    pub resolved: CaseFile,
+    /// [`Self::resolved`] as TOML, with a header giving the derived time step.
+    pub resolved_toml: String,
+}
+
+/// The contact model of `[contact]`.
+pub fn contact_model(c: &Contact) -> ContactModel {
+    ContactModel {
+        normal: Normal::Hertz,
+        tangential: match c.tangential {
+            TangentialChoice::MindlinNoSlip => Tangential::MindlinNoSlip,
+            TangentialChoice::MindlinDeresiewicz => Tangential::MindlinDeresiewicz {
+                damping: c.tangential_damping,
+            },
+        },
+        rolling: match c.rolling {
+            RollingChoice::ConstantTorque => Rolling::ConstantTorque,
+            RollingChoice::Epsd => Rolling::Epsd {
+                damping_ratio: c.rolling_damping.unwrap_or(DEFAULT_ROLLING_DAMPING),
+            },
+            RollingChoice::None => Rolling::None,
+        },
+        rolling_omega: match c.rolling_omega {
+            RollingOmegaChoice::Own => RollingOmega::Own,
+            RollingOmegaChoice::Relative => RollingOmega::Relative,
+        },
+        rolling_lever: match c.rolling_lever {
+            RollingLeverChoice::ContactDistance => RollingLever::ContactDistance,
+            RollingLeverChoice::SphereRadius => RollingLever::SphereRadius,
+            RollingLeverChoice::EffectiveRadius => RollingLever::EffectiveRadius,
+        },
+        rolling_normal_force: match c.rolling_normal_force {
+            RollingNormalForceChoice::Total => RollingNormalForce::Total,
+            RollingNormalForceChoice::Elastic => RollingNormalForce::Elastic,
+        },
+        attractive_damping: c.attractive_damping,
+    }
+}
+
+/// The engine shape of a shape definition: one sphere is [`Shape::sphere`] (its centre is the
+/// centre of mass, wherever the user put it); several are the union of spheres with its mass
+/// properties and principal frame.
+pub fn build_shape(name: &str, spec: &ShapeSpec) -> Result<Shape, String> {
+    let ShapeSpec::Spheres(spheres) = spec;
+    let spheres: Vec<(DVec3, f64)> = spheres
+        .iter()
+        .map(|s| (DVec3::new(s[0].si(), s[1].si(), s[2].si()), s[3].si()))
+        .collect();
+    if let [(_, r)] = spheres.as_slice() {
+        return Ok(Shape::sphere(name, *r));
+    }
+    let props = union_of_spheres(&spheres).map_err(|e| e.to_string())?;
+    let frame = principal_frame(&props.inertia);
+    if !(props.volume > 0.0 && props.volume.is_finite() && frame.moments.is_finite()) {
+        return Err("the mass properties of its spheres are not finite".to_string());
+    }
+    Ok(Shape::from_mass_properties(
+        name,
+        &spheres,
+        props.volume,
+        props.centre,
+        frame.rotation,
+        frame.moments,
+    ))
+}
+
+fn material_in_range(m: &Material) -> bool {
+    m.density > 0.0
+        && m.density.is_finite()
+        && m.young_modulus > 0.0
+        && m.young_modulus.is_finite()
+        && m.poisson_ratio > -1.0
+        && m.poisson_ratio < 0.5
+}
+
+/// A placed explicit particle, for the overlap check and the world.
+struct Placed {
+    particle: usize,
+    shape: ShapeId,
+    material: MaterialId,
+    state: BodyState,
+}
+
+/// Builds the case from what read; every problem goes into `out`. Returns the case when there was
+/// none.
+pub(crate) fn build(
+    p: &Partial,
+    base_dir: &Path,
+    name: &str,
+    out: &mut Problems<'_, '_>,
+) -> Option<Case> {
+    // Materials, in name order.
+    if p.materials.len() > u16::MAX as usize {
+        out.error(
+            ErrorKind::OutOfRange,
+            "materials",
+            format!(
+                "{} materials are more than the {} allowed",
+                p.materials.len(),
+                u16::MAX
+            ),
+            None,
+        );
+        return None;
+    }
+    let materials: Vec<Material> = p
+        .materials
+        .iter()
+        .map(|(n, m)| Material {
+            name: n.clone(),
+            density: m.density.si(),
+            young_modulus: m.youngs_modulus.si(),
+            poisson_ratio: m.poisson_ratio,
+        })
+        .collect();
+    let material_id: BTreeMap<&str, MaterialId> = p
+        .materials
+        .keys()
+        .enumerate()
+        .map(|(i, n)| (n.as_str(), MaterialId(i as u16)))
+        .collect();
+
+    // Shapes defined in the file, then one sphere shape per distinct radius of the particle files.
+    let mut shapes: Vec<Shape> = Vec::new();
+    let mut shape_id: BTreeMap<&str, ShapeId> = BTreeMap::new();
+    for (n, spec) in &p.shapes {
+        let ShapeSpec::Spheres(spheres) = spec;
+        let radii_ok = spheres.iter().all(|s| s[3].si() > 0.0);
+        if spheres.is_empty() || !radii_ok {
+            continue; // already reported
+        }
+        match build_shape(n, spec) {
+            Ok(s) => {
+                shape_id.insert(n, ShapeId(shapes.len() as u32));
+                shapes.push(s);
+            }
+            Err(e) => out.error(
+                ErrorKind::Shape,
+                join(&join("shapes", n), "spheres"),
+                format!("cannot compute the mass properties of shape `{n}`: {e}"),
+                None,
+            ),
+        }
+    }
+    let mut csv_particles: Vec<(MaterialId, CsvSphere)> = Vec::new();
+    let mut resolved_files = Vec::new();
+    for (i, f) in &p.particle_files {
+        let key = join(&index("particle_files", *i), "file");
+        let path = base_dir.join(&f.file);
+        resolved_files.push(path.display().to_string());
+        match read_particle_file(&path, &key) {
+            Ok(spheres) => {
+                if let Some(&m) = material_id.get(f.material.as_str()) {
+                    csv_particles.extend(spheres.into_iter().map(|s| (m, s)));
+                }
+            }
+            Err(errors) => {
+                for mut e in errors {
+                    if e.kind == ErrorKind::Io {
+                        // Locate a file that cannot be read at its key in the case file.
+                        let at = out.doc.error(ErrorKind::Io, key.clone(), "");
+                        e.file = at.file;
+                        e.location = at.location;
+                    }
+                    out.errors.push(e);
+                }
+            }
+        }
+    }
+    let mut csv_shape: BTreeMap<u64, ShapeId> = BTreeMap::new();
+    for (_, s) in &csv_particles {
+        csv_shape.entry(s.radius.to_bits()).or_insert_with(|| {
+            let id = ShapeId(shapes.len() as u32);
+            shapes.push(Shape::sphere(format!("sphere r={} m", s.radius), s.radius));
+            id
+        });
+    }
+
+    // Explicit particles.
+    let mut placed: Vec<Placed> = Vec::new();
+    for (i, particle) in &p.particles {
+        let (Some(&shape), Some(&material)) = (
+            shape_id.get(particle.shape.as_str()),
+            material_id.get(particle.material.as_str()),
+        ) else {
+            continue;
+        };
+        let [w, x, y, z] = particle.orientation;
+        let q = DQuat::from_xyzw(x, y, z, w);
+        if !(q.length_squared() > 0.0 && q.length_squared().is_finite()) {
+            continue;
+        }
+        placed.push(Placed {
+            particle: *i,
+            shape,
+            material,
+            state: BodyState {
+                position: si3(&particle.position),
+                velocity: si3(&particle.velocity),
+                omega: si3(&particle.angular_velocity),
+                orientation: q.normalize(),
+            },
+        });
+    }
+    check_overlaps(&placed, &shapes, out);
+
+    // Rayleigh times of the smallest sphere of each particle material.
+    let mut smallest: BTreeMap<MaterialId, f64> = BTreeMap::new();
+    let mut note = |m: MaterialId, r: f64| {
+        let e = smallest.entry(m).or_insert(r);
+        *e = e.min(r);
+    };
+    for pl in &placed {
+        note(pl.material, shapes[pl.shape.0 as usize].min_radius());
+    }
+    for (m, s) in &csv_particles {
+        note(*m, s.radius);
+    }
+    let mut rayleigh_times: Vec<RayleighTime> = Vec::new();
+    for (&m, &r) in &smallest {
+        let material = &materials[m.0 as usize];
+        if material_in_range(material) {
+            rayleigh_times.push(RayleighTime {
+                material: material.name.clone(),
+                material_id: m,
+                radius: r,
+                time: rayleigh_time(material, r),
+            });
+        }
+    }
+    let min_rayleigh = rayleigh_times
+        .iter()
+        .min_by(|a, b| a.time.total_cmp(&b.time))
+        .cloned();
+
+    let time_step = p
+        .simulation
+        .as_ref()
+        .and_then(|s| choose_time_step(s, min_rayleigh.as_ref(), p, out));
+
+    // Walls.
+    let mut walls: Vec<Wall> = Vec::new();
+    let mut resolved_meshes: BTreeMap<usize, String> = BTreeMap::new();
+    for (i, w) in &p.walls {
+        let prefix = index("walls", *i);
+        let reported = out
+            .errors
+            .iter()
+            .any(|e| e.key == prefix || e.key.starts_with(&format!("{prefix}.")));
+        if reported || w.geometry_keys().len() != 1 {
+            continue;
+        }
+        if let Some(m) = &w.mesh {
+            resolved_meshes.insert(*i, base_dir.join(&m.file).display().to_string());
+        }
+        let Some(geometry) = wall_geometry(*i, w, base_dir, out) else {
+            continue;
+        };
+        let Some(&material) = material_id.get(w.material.as_str()) else {
+            continue;
+        };
+        walls.push(Wall {
+            name: w.name.clone(),
+            material,
+            geometry,
+            velocity: si3(&w.velocity),
+            displacement: DVec3::ZERO,
+            removal: match (&w.remove_at, &w.remove_when_at_rest) {
+                (Some(t), _) => Some(Removal::AtTime(t.si())),
+                (None, Some(r)) => Some(Removal::AtRest {
+                    kinetic_energy_per_mass: r.kinetic_energy_per_mass.si(),
+                    after: r.after.si(),
+                }),
+                (None, None) => None,
+            },
+            active: true,
+            removed_at: None,
+        });
+    }
+
+    if !out.errors.is_empty() {
+        return None;
+    }
+    let file = p.complete()?;
+    let time_step = time_step?;
+
+    // The pair table.
+    let contact = &file.contact;
+    let mut pairs = PairTable::new(materials.len());
+    for it in &file.interactions {
+        let (Some(&a), Some(&b)) = (
+            material_id.get(it.materials[0].as_str()),
+            material_id.get(it.materials[1].as_str()),
+        ) else {
+            continue;
+        };
+        pairs.set(
+            a,
+            b,
+            &materials[a.0 as usize],
+            &materials[b.0 as usize],
+            &Interaction {
+                restitution: it.restitution,
+                sliding_friction: it.sliding_friction,
+                rolling_friction: it.rolling_friction,
+            },
+            contact.attractive_damping,
+        );
+    }
+
+    // Skin: given, or 0.1 × the smallest sphere diameter of the particles.
+    let smallest_radius = smallest.values().copied().fold(f64::INFINITY, f64::min);
+    let skin = match file.simulation.skin {
+        Some(s) => s.si(),
+        None if smallest_radius.is_finite() => SKIN_FRACTION_OF_DIAMETER * 2.0 * smallest_radius,
+        None => SKIN_WITHOUT_SPHERES,
+    };
+
+    let mut world = World::new(
+        materials,
+        pairs,
+        shapes,
+        contact_model(contact),
+        si3(&file.simulation.gravity),
+    );
+    for pl in &placed {
+        world.add_body(pl.shape, pl.material, pl.state, None);
+    }
+    for (m, s) in &csv_particles {
+        let Some(&shape) = csv_shape.get(&s.radius.to_bits()) else {
+            continue;
+        };
+        world.add_body(
+            shape,
+            *m,
+            BodyState {
+                position: s.position,
+                velocity: s.velocity,
+                omega: s.angular_velocity,
+                orientation: DQuat::IDENTITY,
+            },
+            None,
+        );
+    }
+    world.walls = walls;
+
+    // The resolved case.
+    let mut resolved = file.clone();
+    resolved.simulation.skin = Some(Length::new(skin));
+    if resolved.contact.rolling == RollingChoice::Epsd && resolved.contact.rolling_damping.is_none()
+    {
+        resolved.contact.rolling_damping = Some(DEFAULT_ROLLING_DAMPING);
+    }
+    for (f, path) in resolved.particle_files.iter_mut().zip(resolved_files) {
+        f.file = path;
+    }
+    for (i, w) in resolved.walls.iter_mut().enumerate() {
+        if let (Some(m), Some(path)) = (w.mesh.as_mut(), resolved_meshes.get(&i)) {
+            m.file = path.clone();
+        }
+    }
+    let min = min_rayleigh.as_ref();
+    let fraction = min.map(|m| time_step / m.time).unwrap_or(f64::NAN);
+    let mut header = format!(
+        "# repose case `{name}`, fully resolved: every default filled in, every value in SI units\n\
+         # (m, kg, s, Pa, rad/s), file paths as read.\n"
+    );
+    match min {
+        Some(m) => header.push_str(&format!(
+            "# time step {} s = {} x the smallest Rayleigh time {} s (material `{}`, radius {} m)\n",
+            num(time_step),
+            num(fraction),
+            num(m.time),
+            m.material,
+            num(m.radius)
+        )),
+        None => header.push_str(&format!("# time step {} s\n", num(time_step))),
+    }
+    let body = match toml::to_string(&resolved) {
+        Ok(t) => t,
+        Err(e) => {
+            out.error(
+                ErrorKind::InvalidValue,
+                "",
+                format!("the resolved case cannot be written as TOML: {e}"),
+                None,
+            );
+            return None;
+        }
+    };
+    let output = OutputSettings {
+        states: file.output.states.as_ref().map(|s| StatesOutput {
+            every: s.every.si(),
+            file: PathBuf::from(&s.file),
+        }),
+        vtk: file.output.vtk.as_ref().map(|v| VtkOutput {
+            every: v.every.si(),
+            folder: PathBuf::from(&v.folder),
+        }),
+    };
+    Some(Case {
+        name: name.to_string(),
+        base_dir: base_dir.to_path_buf(),
+        world,
+        settings: StepSettings {
+            time_step,
+            skin,
+            max_overlap_fraction: file.simulation.max_overlap_fraction,
+            check_every: CHECK_EVERY,
+        },
+        duration: file.simulation.duration.si(),
+        seed: file.simulation.seed,
+        time_step_fraction: file.simulation.time_step_fraction,
+        time_step_auto: file.simulation.time_step == TimeStep::Auto,
+        min_rayleigh_time: min.map(|m| m.time).unwrap_or(f64::NAN),
+        time_step_rayleigh_fraction: fraction,
+        rayleigh_times,
+        output,
+        warnings: Vec::new(),
+        resolved,
+        resolved_toml: format!("{header}\n{body}"),
+    })
+}
+
+/// The time step of `[simulation]`, checked against the smallest Rayleigh time.
+fn choose_time_step(
+    s: &crate::schema::Simulation,
+    min: Option<&RayleighTime>,
+    p: &Partial,
+    out: &mut Problems<'_, '_>,
+) -> Option<f64> {
+    let Some(min) = min else {
+        return match s.time_step {
+            TimeStep::Fixed(dt) => Some(dt.si()),
+            TimeStep::Auto => {
+                // With broken particles or materials, the reason is reported elsewhere.
+                if !p.broken_items && p.broken_materials.is_empty() && out.errors.is_empty() {
+                    out.error(
+                        ErrorKind::TimeStep,
+                        "simulation.time_step",
+                        "time_step = \"auto\" takes a fraction of the Rayleigh time of the \
+                         smallest particle, but the case has no particles",
+                        Some("give time_step in seconds".to_string()),
+                    );
+                }
+                None
+            }
+        };
+    };
+    let describe = format!(
+        "the Rayleigh time {} s of the smallest `{}` sphere (radius {} m)",
+        num(min.time),
+        min.material,
+        num(min.radius)
+    );
+    match s.time_step {
+        TimeStep::Fixed(dt) => {
+            let dt = dt.si();
+            if dt.is_nan() || dt <= 0.0 {
+                return None; // reported as out of range
+            }
+            let f = dt / min.time;
+            if f > TIME_STEP_LIMIT_FRACTION {
+                out.error(
+                    ErrorKind::TimeStep,
+                    "simulation.time_step",
+                    format!(
+                        "time_step = {} s is above the stability limit: it is {} x {describe}",
+                        num(dt),
+                        num(f)
+                    ),
+                    Some(format!(
+                        "use time_step = \"auto\" ({} x the Rayleigh time = {} s), or at most {} s",
+                        num(s.time_step_fraction),
+                        num(s.time_step_fraction * min.time),
+                        num(TIME_STEP_WARNING_FRACTION * min.time)
+                    )),
+                );
+                return None;
+            }
+            if f > TIME_STEP_WARNING_FRACTION {
+                out.warn(
+                    "simulation.time_step",
+                    format!(
+                        "time_step = {} s is {} x {describe}, above the usual 0.1 to 0.4",
+                        num(dt),
+                        num(f)
+                    ),
+                    Some(
+                        "the run may be inaccurate or unstable; consider time_step = \"auto\""
+                            .to_string(),
+                    ),
+                );
+            }
+            Some(dt)
+        }
+        TimeStep::Auto => {
+            let f = s.time_step_fraction;
+            if !(f > 0.0 && f <= 1.0) {
+                return None; // reported as out of range
+            }
+            if f > TIME_STEP_WARNING_FRACTION {
+                out.warn(
+                    "simulation.time_step_fraction",
+                    format!(
+                        "time_step_fraction = {} is above the usual 0.1 to 0.4 of {describe}",
+                        num(f)
+                    ),
+                    Some("the run may be inaccurate or unstable".to_string()),
+                );
+            }
+            Some(f * min.time)
+        }
+    }
+}
+
+/// Refuses explicit particles that overlap each other at the start (touching is fine).
+fn check_overlaps(placed: &[Placed], shapes: &[Shape], out: &mut Problems<'_, '_>) {
+    // Every component sphere in world coordinates: (placed index, centre, radius).
+    let mut spheres: Vec<(usize, DVec3, f64)> = Vec::new();
+    for (k, pl) in placed.iter().enumerate() {
+        let shape = &shapes[pl.shape.0 as usize];
+        let q = (pl.state.orientation * shape.user_frame).normalize();
+        for &(offset, r) in &shape.spheres {
+            spheres.push((k, pl.state.position + q * offset, r));
+        }
+    }
+    if spheres.iter().any(|s| !s.1.is_finite()) {
+        return;
+    }
+    spheres.sort_by(|a, b| (a.1.x - a.2).total_cmp(&(b.1.x - b.2)));
+    let mut found: BTreeSet<(usize, usize)> = BTreeSet::new();
+    let mut reports: Vec<(usize, usize, f64, f64, f64)> = Vec::new();
+    for (a, &(ka, ca, ra)) in spheres.iter().enumerate() {
+        let reach = ca.x + ra;
+        for &(kb, cb, rb) in &spheres[a + 1..] {
+            if cb.x - rb >= reach {
+                break;
+            }
+            if ka == kb {
+                continue;
+            }
+            let d = ca.distance(cb);
+            let overlap = ra + rb - d;
+            if overlap > 1e-9 * (ra + rb) {
+                let (i, j) = (
+                    placed[ka].particle.min(placed[kb].particle),
+                    placed[ka].particle.max(placed[kb].particle),
+                );
+                if found.insert((i, j)) {
+                    reports.push((i, j, overlap, ra.min(rb), d));
+                }
+            }
+        }
+    }
+    reports.sort_by_key(|r| (r.0, r.1));
+    let total = reports.len();
+    for &(i, j, overlap, r, d) in reports.iter().take(MAX_OVERLAP_REPORTS) {
+        out.error(
+            ErrorKind::Overlap,
+            join(&index("particles", j), "position"),
+            format!(
+                "particles[{i}] and particles[{j}] overlap by {} m at the start ({}% of the smaller sphere radius {} m; centres {} m apart)",
+                num(overlap),
+                num((100.0 * overlap / r * 10.0).round() / 10.0),
+                num(r),
+                num(d)
+            ),
+            Some("move them apart: particles may touch but not overlap at the start".to_string()),
+        );
+    }
+    if total > MAX_OVERLAP_REPORTS {
+        out.error(
+            ErrorKind::Overlap,
+            "particles",
+            format!(
+                "{} more pairs of particles overlap (only the first {MAX_OVERLAP_REPORTS} are listed)",
+                total - MAX_OVERLAP_REPORTS
+            ),
+            None,
+        );
+    }
+}
+
+fn side(s: SideChoice) -> Side {
+    match s {
+        SideChoice::Inner => Side::Inner,
+        SideChoice::Outer => Side::Outer,
+    }
+}
+
+fn dvec(v: [f64; 3]) -> DVec3 {
+    DVec3::from_array(v)
+}
+
+/// The geometry of a wall with exactly one geometry key.
+fn wall_geometry(
+    i: usize,
+    w: &WallSpec,
+    base_dir: &Path,
+    out: &mut Problems<'_, '_>,
+) -> Option<WallGeometry> {
+    let key = index("walls", i);
+    let (what, result) = if let Some(g) = &w.plane {
+        (
+            "plane",
+            Plane::new(si3(&g.point), dvec(g.normal)).map(WallGeometry::Plane),
+        )
+    } else if let Some(g) = &w.disk {
+        (
+            "disk",
+            Disk::new(si3(&g.centre), dvec(g.normal), g.radius.si()).map(WallGeometry::Disk),
+        )
+    } else if let Some(g) = &w.cylinder {
+        (
+            "cylinder",
+            Cylinder::new(
+                si3(&g.base_centre),
+                dvec(g.axis),
+                g.radius.si(),
+                g.length.si(),
+                side(g.side),
+            )
+            .map(WallGeometry::Cylinder),
+        )
+    } else if let Some(g) = &w.cone {
+        (
+            "cone",
+            Cone::new(
+                si3(&g.base_centre),
+                dvec(g.axis),
+                g.radius_bottom.si(),
+                g.radius_top.si(),
+                g.length.si(),
+                side(g.side),
+            )
+            .map(WallGeometry::Cone),
+        )
+    } else if let Some(g) = &w.mesh {
+        let path = base_dir.join(&g.file);
+        return match crate::stl::load_stl(&path, g.scale) {
+            Ok(mesh) => Some(WallGeometry::Mesh(mesh)),
+            Err(e) => {
+                let mut err = out.doc.error(
+                    ErrorKind::MeshFile,
+                    join(&join(&key, "mesh"), "file"),
+                    e.to_string(),
+                );
+                err.hint = Some("`file` is a path relative to the case file's folder".into());
+                out.errors.push(err);
+                None
+            }
+        };
+    } else {
+        return None;
+    };
+    match result {
+        Ok(g) => Some(g),
+        Err(e) => {
+            let e: CaseError = out.doc.error(
+                ErrorKind::WallGeometry,
+                join(&key, what),
+                format!("wall `{}`: {e}", w.name),
+            );
+            out.errors.push(e);
+            None
+        }
+    }
+}

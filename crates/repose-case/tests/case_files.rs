@@ -1,0 +1,477 @@
+//! Contract tests of the case crate: good fixture files load into the expected world, bad fixture
+//! files are refused with the expected message (each bad file states it in `# expect:` lines).
+
+use std::path::{Path, PathBuf};
+
+use glam::{DQuat, DVec3};
+use repose_case::{Case, CaseErrors, ErrorKind, load, parse};
+use repose_dem::body::{principal_frame, union_of_spheres};
+use repose_dem::contact::{Rolling, RollingLever, RollingNormalForce, RollingOmega, Tangential};
+use repose_dem::timestep::rayleigh_time;
+use repose_dem::walls::WallGeometry;
+use repose_dem::world::Removal;
+
+fn fixtures(kind: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(kind)
+}
+
+fn files(kind: &str) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(fixtures(kind))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn good(name: &str) -> Case {
+    let path = fixtures("good").join(name);
+    match load(&path) {
+        Ok(c) => c,
+        Err(e) => panic!("{} should load:\n{e}", path.display()),
+    }
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs().max(a.abs()).max(1e-300)
+}
+
+#[test]
+fn every_good_fixture_loads() {
+    let all = files("good");
+    assert!(all.len() >= 5);
+    for path in all {
+        let case = load(&path).unwrap_or_else(|e| panic!("{}:\n{e}", path.display()));
+        assert!(case.settings.time_step > 0.0);
+        assert!(case.settings.skin > 0.0);
+        assert!(case.time_step_rayleigh_fraction <= 1.0);
+        assert!(!case.resolved_toml.is_empty());
+    }
+}
+
+#[test]
+fn every_bad_fixture_is_refused_with_its_message() {
+    let all = files("bad");
+    assert!(all.len() >= 14);
+    for path in all {
+        let text = std::fs::read_to_string(&path).unwrap();
+        let expects: Vec<&str> = text
+            .lines()
+            .filter_map(|l| l.strip_prefix("# expect: "))
+            .collect();
+        assert!(
+            !expects.is_empty(),
+            "{} has no `# expect:` line",
+            path.display()
+        );
+        let errors = match load(&path) {
+            Ok(_) => panic!("{} should be refused", path.display()),
+            Err(e) => e,
+        };
+        let shown = errors.to_string();
+        for e in expects {
+            assert!(
+                shown.contains(e),
+                "{}: expected the fragment\n  {e}\nin\n{shown}",
+                path.display()
+            );
+        }
+        // One problem per line, each with the file name.
+        assert_eq!(shown.lines().count(), errors.len(), "{shown}");
+        for line in shown.lines() {
+            assert!(!line.trim().is_empty());
+        }
+    }
+}
+
+#[test]
+fn the_minimal_case_builds_one_ball_on_a_floor() {
+    let case = good("minimal.toml");
+    assert_eq!(case.name, "minimal");
+    assert_eq!(case.world.bodies.len(), 1);
+    assert_eq!(case.world.spheres.len(), 1);
+    assert_eq!(case.world.walls.len(), 1);
+    assert_eq!(case.world.materials.len(), 1);
+    assert_eq!(case.world.gravity, DVec3::new(0.0, 0.0, -9.81));
+    assert_eq!(case.seed, 1);
+    assert_eq!(case.duration, 2e-3);
+    assert!(case.time_step_auto);
+    let tr = rayleigh_time(&case.world.materials[0], 0.01);
+    assert_eq!(case.rayleigh_times.len(), 1);
+    assert!(close(case.rayleigh_times[0].time, tr, 1e-12));
+    assert!(close(case.settings.time_step, 0.2 * tr, 1e-12));
+    assert!(close(case.time_step_rayleigh_fraction, 0.2, 1e-12));
+    assert!(close(case.settings.skin, 0.1 * 0.02, 1e-12));
+    assert_eq!(case.settings.max_overlap_fraction, 0.2);
+    assert_eq!(case.settings.check_every, 100);
+    let mass = 2800.0 * 4.0 / 3.0 * std::f64::consts::PI * 1e-6;
+    assert!(close(case.world.bodies.mass[0], mass, 1e-12));
+    assert!(case.world.pairs.is_defined(
+        repose_dem::ids::MaterialId(0),
+        repose_dem::ids::MaterialId(0)
+    ));
+    assert!(case.warnings.is_empty(), "{:?}", case.warnings);
+    assert_eq!(case.output, repose_case::OutputSettings::default());
+}
+
+#[test]
+fn all_wall_kinds_and_model_choices_are_built() {
+    let case = good("all_walls.toml");
+    let w = &case.world;
+    assert_eq!(w.walls.len(), 5);
+    assert!(matches!(w.walls[0].geometry, WallGeometry::Plane(_)));
+    assert!(matches!(w.walls[1].geometry, WallGeometry::Disk(_)));
+    assert!(matches!(w.walls[2].geometry, WallGeometry::Cylinder(_)));
+    assert!(matches!(w.walls[3].geometry, WallGeometry::Cone(_)));
+    assert!(matches!(w.walls[4].geometry, WallGeometry::Cylinder(_)));
+    assert_eq!(w.walls[1].removal, Some(Removal::AtTime(0.005)));
+    assert_eq!(
+        w.walls[3].removal,
+        Some(Removal::AtRest {
+            kinetic_energy_per_mass: 1e-4,
+            after: 0.1
+        })
+    );
+    assert_eq!(w.walls[4].velocity, DVec3::new(0.0, 0.1, 0.0));
+    assert_eq!(w.walls[3].name, "funnel");
+    // Materials in name order: pellet 0, steel 1.
+    assert_eq!(w.walls[0].material.0, 1);
+    assert_eq!(
+        w.model.tangential,
+        Tangential::MindlinDeresiewicz { damping: Some(0.1) }
+    );
+    assert_eq!(
+        w.model.rolling,
+        Rolling::Epsd {
+            damping_ratio: 0.25
+        }
+    );
+    assert!(w.model.attractive_damping);
+    assert!(!w.pairs.get(0, 1).clamp_normal_force);
+    assert_eq!(w.pairs.get(1, 0).restitution, 0.5);
+    assert_eq!(case.settings.time_step, 1e-6);
+    assert!(!case.time_step_auto);
+    assert_eq!(case.seed, 7);
+    let out = &case.output;
+    assert_eq!(out.states.as_ref().unwrap().every, 1e-3);
+    assert_eq!(out.vtk.as_ref().unwrap().folder, PathBuf::from("vtk"));
+    assert_eq!(w.bodies.velocity[1], DVec3::new(0.0, 0.0, -1.0));
+    assert_eq!(w.bodies.omega[1], DVec3::new(0.0, 5.0, 0.0));
+}
+
+#[test]
+fn unit_strings_are_read_in_si() {
+    let case = good("units.toml");
+    let w = &case.world;
+    assert_eq!(case.duration, 2e-3);
+    assert!(close(case.settings.time_step, 1e-6, 1e-12));
+    assert!(close(case.settings.skin, 5e-4, 1e-12));
+    let m = &w.materials[0];
+    assert!(close(m.density, 1227.0, 1e-12));
+    assert!(close(m.young_modulus, 73.33e6, 1e-12));
+    assert!(close(w.bodies.position[0].z, 0.105, 1e-12));
+    assert!(close(w.bodies.velocity[0].z, -0.5, 1e-12));
+    assert!(close(
+        w.bodies.omega[0].y,
+        2.0 * std::f64::consts::PI,
+        1e-12
+    ));
+    assert!(close(
+        w.bodies.omega[0].z,
+        std::f64::consts::FRAC_PI_2,
+        1e-12
+    ));
+    assert!(close(w.spheres.radius[0], 3e-3, 1e-12));
+    assert!(close(w.walls[0].velocity.z, 0.01, 1e-12));
+    assert_eq!(
+        w.walls[0].removal,
+        Some(Removal::AtRest {
+            kinetic_energy_per_mass: 1e-4,
+            after: 0.1
+        })
+    );
+    assert_eq!(w.model.rolling_omega, RollingOmega::Relative);
+    assert_eq!(w.model.rolling_lever, RollingLever::EffectiveRadius);
+    assert_eq!(w.model.rolling_normal_force, RollingNormalForce::Elastic);
+    let states = case.output.states.as_ref().unwrap();
+    assert!(close(states.every, 5e-4, 1e-12));
+    assert_eq!(states.file, PathBuf::from("states.csv"));
+}
+
+#[test]
+fn particle_files_become_spheres_with_one_shape_per_radius() {
+    let case = good("csv_particles.toml");
+    let w = &case.world;
+    assert_eq!(w.bodies.len(), 14);
+    assert_eq!(w.shapes.len(), 2, "radii 3 mm and 2 mm");
+    assert!(close(w.bodies.position[0].x, -2.571849335e-02, 1e-12));
+    assert!(close(w.bodies.velocity[0].x, 8.154634e-05, 1e-12));
+    assert!(close(w.bodies.omega[0].y, -2.774983e-03, 1e-12));
+    assert!(close(w.spheres.radius[13], 2e-3, 1e-12));
+    assert_eq!(w.bodies.id, (0..14).collect::<Vec<u32>>());
+    let tr = rayleigh_time(&w.materials[0], 2e-3);
+    assert!(close(case.min_rayleigh_time, tr, 1e-12));
+    assert!(close(case.settings.time_step, 0.15 * tr, 1e-12));
+    assert!(close(case.settings.skin, 0.1 * 4e-3, 1e-12));
+}
+
+#[test]
+fn multisphere_mass_properties_match_union_of_spheres() {
+    let case = good("multisphere.toml");
+    let w = &case.world;
+    let spheres = [
+        (DVec3::new(0.010, 0.0, 0.0), 0.003),
+        (DVec3::new(0.014, 0.0, 0.0), 0.003),
+    ];
+    let props = union_of_spheres(&spheres).unwrap();
+    let frame = principal_frame(&props.inertia);
+    let pellet = w.shapes.iter().position(|s| s.name == "pellet").unwrap();
+    let shape = &w.shapes[pellet];
+    assert!(close(shape.volume, props.volume, 1e-12));
+    assert!((shape.inertia_per_density - frame.moments).length() <= 1e-12 * frame.moments.length());
+    assert!((shape.user_centre - DVec3::new(0.012, 0.0, 0.0)).length() < 1e-12);
+    // Body 0 is the pellet: its centre of mass is at `position`, its mass is ρ V, and its
+    // spheres are at ±2 mm from it along the rotated x axis (90° about z: along y).
+    let b = w
+        .bodies
+        .shape
+        .iter()
+        .position(|&s| s == pellet as u32)
+        .unwrap();
+    assert_eq!(b, 0);
+    assert!(close(w.bodies.mass[b], 1227.0 * props.volume, 1e-12));
+    assert!(
+        (w.bodies.inertia[b] - 1227.0 * frame.moments).length()
+            <= 1e-9 * w.bodies.inertia[b].length()
+    );
+    assert_eq!(w.bodies.position[b], DVec3::new(0.0, 0.0, 0.02));
+    let first = w.bodies.first_sphere[b] as usize;
+    let mut ys: Vec<f64> = (first..first + 2)
+        .map(|k| w.spheres.position[k].y)
+        .collect();
+    ys.sort_by(f64::total_cmp);
+    assert!(
+        (ys[0] + 0.002).abs() < 1e-12 && (ys[1] - 0.002).abs() < 1e-12,
+        "{ys:?}"
+    );
+    for k in first..first + 2 {
+        assert!(w.spheres.position[k].x.abs() < 1e-12);
+    }
+    // The orientation [2, 0, 0, 2] is normalised: 90° about z, after the principal frame.
+    let expected = DQuat::from_rotation_z(std::f64::consts::FRAC_PI_2) * shape.user_frame;
+    assert!(w.bodies.orientation[b].dot(expected).abs() > 1.0 - 1e-12);
+    // The bent clump: the general (line-integration) path, three spheres.
+    let clump = w.shapes.iter().find(|s| s.name == "clump").unwrap();
+    assert_eq!(clump.spheres.len(), 3);
+    let centre: DVec3 = clump
+        .spheres
+        .iter()
+        .map(|(c, r)| *c * r.powi(3))
+        .sum::<DVec3>();
+    assert!(centre.length() < 1e-3 * 1e-8, "roughly centred: {centre}");
+}
+
+#[test]
+fn mesh_walls_load_from_stl_relative_to_the_case() {
+    let case = good("mesh_wall.toml");
+    let WallGeometry::Mesh(m) = &case.world.walls[0].geometry else {
+        panic!("a mesh wall");
+    };
+    assert_eq!(m.triangles().len(), 2);
+    let far = m.vertices().iter().fold(DVec3::ZERO, |a, v| a.max(*v));
+    assert!((far - DVec3::new(0.1, 0.1, 0.0)).length() < 1e-12);
+    assert_eq!(case.world.model.rolling, Rolling::None);
+    assert_eq!(case.world.pairs.get(0, 0).rolling_friction, 0.0);
+}
+
+#[test]
+fn the_resolved_case_reads_back_to_the_same_case() {
+    for path in files("good") {
+        let case = load(&path).unwrap();
+        let again = parse(&case.resolved_toml, Path::new("/nonexistent"), &case.name)
+            .unwrap_or_else(|e| panic!("{}:\n{}\n{e}", path.display(), case.resolved_toml));
+        assert_eq!(again.settings, case.settings, "{}", path.display());
+        assert_eq!(again.resolved, case.resolved, "{}", path.display());
+        assert_eq!(again.world.bodies.position, case.world.bodies.position);
+        assert_eq!(
+            again.world.bodies.orientation,
+            case.world.bodies.orientation
+        );
+        assert_eq!(again.world.walls.len(), case.world.walls.len());
+        assert_eq!(again.world.model, case.world.model);
+    }
+}
+
+#[test]
+fn the_resolved_case_fills_in_the_defaults() {
+    let case = good("minimal.toml");
+    let t = &case.resolved_toml;
+    for key in [
+        "time_step = \"auto\"",
+        "time_step_fraction = 0.2",
+        "seed = 1",
+        "max_overlap_fraction = 0.2",
+        "skin = ",
+        "normal = \"hertz\"",
+        "rolling_omega = \"own\"",
+        "rolling_lever = \"contact-distance\"",
+        "rolling_normal_force = \"total\"",
+        "attractive_damping = false",
+        "velocity = [",
+        "orientation = [",
+        "# time step ",
+    ] {
+        assert!(t.contains(key), "`{key}` missing from\n{t}");
+    }
+}
+
+#[test]
+fn several_problems_in_one_file_are_all_reported() {
+    let text = r#"
+[simulation]
+duration = -1
+time_step_fraction = 2
+
+[contact]
+tangential = "mindlin-no-slip"
+rolling = "constant-torque"
+rolling_dampnig = 0.1
+
+[materials.glass]
+desnity = 2800.0
+youngs_modulus = 4.8e10
+poisson_ratio = 0.7
+
+[materials.steel]
+density = 7800
+youngs_modulus = "210 GPa"
+poisson_ratio = 0.3
+
+[[interactions]]
+materials = ["glass", "glass"]
+restitution = 1.5
+sliding_friction = -0.3
+
+[shapes.ball]
+spheres = [[0.0, 0.0, 0.0, "5 s"]]
+
+[shapes.small]
+spheres = [[0.0, 0.0, 0.0, 0.005]]
+
+[[particles]]
+shape = "ball"
+material = "glass"
+position = [0.0, 0.0, 0.02]
+
+[[particles]]
+shape = "small"
+material = "steel"
+position = [0.0, 0.0, 0.02]
+
+[[particles]]
+shape = "small"
+material = "steel"
+position = [0.0, 0.0, 0.025]
+
+[[particles]]
+shape = "smal"
+material = "iron"
+position = [0.0, 0.0, 0.1]
+
+[[walls]]
+name = "floor"
+material = "steel"
+
+[[walls]]
+name = "lid"
+material = "steel"
+plane = { point = [0, 0, 1], normal = [0, 0, -1] }
+disk = { centre = [0, 0, 1], normal = [0, 0, 1], radius = 0.1 }
+"#;
+    let errors = parse(text, Path::new("."), "several").unwrap_err();
+    let shown = errors.to_string();
+    for fragment in [
+        "several:3:1: simulation.duration: duration = -1 is out of range",
+        "simulation.time_step_fraction: time_step_fraction = 2 is out of range",
+        "unknown key `rolling_dampnig` in [contact]; did you mean `rolling_damping`?",
+        "unknown key `desnity` in [materials.glass]; did you mean `density`?",
+        "materials.glass.poisson_ratio: poisson_ratio = 0.7 is out of range",
+        "interactions[0].restitution: restitution = 1.5 is out of range",
+        "interactions[0].sliding_friction: sliding_friction = -0.3 is out of range",
+        "shapes.ball.spheres[0][3]: `5 s` is a time, but this key takes a length",
+        "particles[3].shape: no shape named `smal`; did you mean `small`?",
+        "particles[3].material: no material named `iron`",
+        "particles[1] and particles[2] overlap",
+        "wall `floor` has no geometry",
+        "wall `lid` has 2 geometries (plane and disk)",
+        "no interaction for the materials `glass` and `steel`",
+        "no interaction for the materials `steel` and `steel`",
+    ] {
+        assert!(
+            shown.contains(fragment),
+            "missing\n  {fragment}\nin\n{shown}"
+        );
+    }
+    // A reference to a material that is present but broken is not reported as missing.
+    assert!(!shown.contains("no material named `glass`"), "{shown}");
+    // In file order.
+    let lines: Vec<usize> = errors
+        .iter()
+        .filter_map(|e| e.location.map(|l| l.line))
+        .collect();
+    assert!(lines.windows(2).all(|w| w[0] <= w[1]), "{lines:?}");
+}
+
+#[test]
+fn a_time_step_near_the_limit_is_a_warning() {
+    let text = std::fs::read_to_string(fixtures("good").join("minimal.toml")).unwrap();
+    // T_R of a 10 mm glass sphere is 1.293e-5 s; 0.6 of it.
+    let text = text.replace("duration = 2e-3", "duration = 2e-3\ntime_step = 7.8e-6");
+    let case = parse(&text, Path::new("."), "near").unwrap();
+    assert_eq!(case.warnings.len(), 1, "{:?}", case.warnings);
+    assert!(
+        case.warnings[0].contains("simulation.time_step"),
+        "{:?}",
+        case.warnings
+    );
+    assert!(case.warnings[0].contains("above the usual 0.1 to 0.4"));
+    assert!(close(case.time_step_rayleigh_fraction, 0.603, 1e-2));
+}
+
+#[test]
+fn options_of_other_models_draw_a_warning() {
+    let text = std::fs::read_to_string(fixtures("good").join("minimal.toml")).unwrap();
+    let text = text.replace(
+        "rolling = \"constant-torque\"",
+        "rolling = \"constant-torque\"\nrolling_damping = 0.3",
+    );
+    let case = parse(&text, Path::new("."), "w").unwrap();
+    assert!(case.warnings[0].contains("only with rolling = \"epsd\""));
+}
+
+#[test]
+fn a_case_file_that_cannot_be_read_is_a_case_error() {
+    let path = Path::new("/no/such/dir/case.toml");
+    let errors: CaseErrors = load(path).unwrap_err();
+    assert_eq!(errors.len(), 1);
+    assert_eq!(errors.errors[0].kind, ErrorKind::Io);
+    assert!(errors.to_string().contains("/no/such/dir/case.toml"));
+    let as_error: &dyn std::error::Error = &errors;
+    assert!(!as_error.to_string().is_empty());
+}
+
+#[test]
+fn errors_carry_kinds_keys_and_lines() {
+    let errors = load(&fixtures("bad").join("poisson_half.toml")).unwrap_err();
+    let e = &errors.errors[0];
+    assert_eq!(e.kind, ErrorKind::OutOfRange);
+    assert_eq!(e.key, "materials.glass.poisson_ratio");
+    assert_eq!(e.location.unwrap().line, 12);
+    assert!(e.hint.as_deref().unwrap().contains("0.49"));
+    let errors = load(&fixtures("bad").join("malformed.toml")).unwrap_err();
+    assert_eq!(errors.errors[0].kind, ErrorKind::Syntax);
+    assert_eq!(errors.errors[0].location.unwrap().line, 7);
+}
