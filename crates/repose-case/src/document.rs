@@ -7,7 +7,7 @@
 //! item is read again, until it reads or nothing more can be taken out.
 
 use std::borrow::Cow;
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
 
 use serde::de::{DeserializeOwned, IntoDeserializer};
@@ -280,8 +280,11 @@ impl<'a> Document<'a> {
         errors: &mut Vec<CaseError>,
     ) -> Option<T> {
         let mut work = value.clone();
-        let mut placeholders: HashMap<String, Placeholder> = HashMap::new();
+        let mut placeholders: BTreeMap<String, Placeholder> = BTreeMap::new();
         let mut stood_in = false;
+        // Placeholders get spans past the end of the text, so that no problem of the user's
+        // text is taken for a problem of a placeholder, and back.
+        let mut fake = self.text.len() + 1;
         for _ in 0..MAX_ATTEMPTS {
             let e = match T::deserialize(work.clone().into_deserializer()) {
                 // Mended only by taking out or renaming misspelt keys, the item holds the user's
@@ -295,12 +298,13 @@ impl<'a> Document<'a> {
             let message = e.message().trim().to_string();
 
             // A placeholder that does not read: try the next one.
-            if let Some((at, p)) = placeholders
+            // (The most specific one, should several contain the problem.)
+            if let Some((_, p)) = placeholders
                 .iter_mut()
-                .find(|(at, _)| within(&full, at))
-                .map(|(at, p)| (at.clone(), p))
+                .filter(|(at, _)| within(&full, at))
+                .max_by_key(|(at, _)| at.len())
             {
-                let next = p.next(span.clone());
+                let next = p.next();
                 let done = match next {
                     Some(v) => set(&mut work, &p.table, &p.key, Some(v)),
                     None => {
@@ -310,7 +314,6 @@ impl<'a> Document<'a> {
                 };
                 if !done {
                     // Nothing stands in for it: the reading of this item ends here.
-                    let _ = at;
                     break;
                 }
                 continue;
@@ -434,12 +437,13 @@ impl<'a> Document<'a> {
                 },
                 Fix::Insert(name) => {
                     let key = Segment::Key(name);
-                    let mut p = Placeholder::new(segments.clone(), key.clone(), Vec::new());
+                    let mut p =
+                        Placeholder::new(segments.clone(), key.clone(), Vec::new(), &mut fake);
                     let at = render(
                         path,
                         &[segments.as_slice(), std::slice::from_ref(&key)].concat(),
                     );
-                    let done = match p.next(span.clone()) {
+                    let done = match p.next() {
                         Some(v) => set(&mut work, &segments, &key, Some(v)),
                         None => false,
                     };
@@ -451,8 +455,9 @@ impl<'a> Document<'a> {
                         let key = segments[i].clone();
                         let table = segments[..i].to_vec();
                         let at = render(path, &segments[..=i]);
-                        let mut p = Placeholder::new(table.clone(), key.clone(), variants);
-                        let done = match p.next(span.clone()) {
+                        let mut p =
+                            Placeholder::new(table.clone(), key.clone(), variants, &mut fake);
+                        let done = match p.next() {
                             Some(v) => set(&mut work, &table, &key, Some(v)),
                             None => false,
                         };
@@ -505,20 +510,26 @@ struct Placeholder {
     /// Choices of an enum, tried first.
     variants: Vec<String>,
     next: usize,
+    /// A span past the end of the text, its own.
+    span: Range<usize>,
 }
 
 impl Placeholder {
-    fn new(table: Vec<Segment>, key: Segment, variants: Vec<String>) -> Self {
+    fn new(table: Vec<Segment>, key: Segment, variants: Vec<String>, fake: &mut usize) -> Self {
+        let span = *fake..*fake + 1;
+        *fake += 2;
         Self {
             table,
             key,
             variants,
             next: 0,
+            span,
         }
     }
 
     /// The next value to try, if any is left.
-    fn next<'a>(&mut self, span: Range<usize>) -> Option<Spanned<DeValue<'a>>> {
+    fn next<'a>(&mut self) -> Option<Spanned<DeValue<'a>>> {
+        let span = self.span.clone();
         let k = self.next;
         self.next += 1;
         if let Some(v) = self.variants.get(k) {
@@ -564,7 +575,6 @@ fn set<'a>(
     let (Some(node), Segment::Key(k)) = (node_mut(value, table), key) else {
         return false;
     };
-    let span = node.span();
     let DeValue::Table(t) = node.get_mut() else {
         return false;
     };
@@ -573,7 +583,7 @@ fn set<'a>(
             let key_span = t
                 .get_key_value(k.as_str())
                 .map(|(key, _)| key.span())
-                .unwrap_or(span);
+                .unwrap_or(v.span());
             t.remove(k.as_str());
             t.insert(Spanned::new(key_span, Cow::Owned(k.clone())), v);
             true
@@ -676,6 +686,49 @@ mod tests {
         // The misspelt `density` is not reported missing as well.
         assert!(
             !text.iter().any(|t| t.contains("missing key `density`")),
+            "{text:#?}"
+        );
+    }
+
+    #[test]
+    fn every_missing_key_is_reported_even_after_a_bad_value() {
+        let (m, errors) = read::<std::collections::BTreeMap<String, MaterialSpec>>(
+            "[materials.glass]\ndensity = \"1 m\"\n",
+            "materials",
+        );
+        assert!(m.is_none());
+        let text: Vec<String> = errors.iter().map(|e| e.to_string()).collect();
+        assert_eq!(errors.len(), 3, "{text:#?}");
+        assert!(text[0].contains("`1 m` is a length"), "{text:#?}");
+        assert!(
+            text[1].contains("missing key `youngs_modulus`"),
+            "{text:#?}"
+        );
+        assert!(text[2].contains("missing key `poisson_ratio`"), "{text:#?}");
+    }
+
+    #[test]
+    fn a_bad_choice_is_stood_in_for_by_a_valid_one() {
+        let (w, errors) = read::<Vec<crate::schema::WallSpec>>(
+            "[[walls]]\nname = \"c\"\nmaterial = \"m\"\ncylinder = { base_centre = [0, 0, 0], axis = [0, 0, 1], radius = 1, side = \"innr\" }\nvelocity = [1, 2]\n",
+            "walls",
+        );
+        assert!(w.is_none());
+        let text: Vec<String> = errors.iter().map(|e| e.to_string()).collect();
+        assert_eq!(errors.len(), 3, "{text:#?}");
+        assert!(
+            text.iter().any(|t| t.contains("walls[0].cylinder.side")
+                && t.contains("`innr` is not a choice for `side`; did you mean `inner`?")),
+            "{text:#?}"
+        );
+        assert!(
+            text.iter()
+                .any(|t| t.contains("missing key `length` in [walls[0].cylinder]")),
+            "{text:#?}"
+        );
+        assert!(
+            text.iter()
+                .any(|t| t.contains("walls[0].velocity: wrong number of elements")),
             "{text:#?}"
         );
     }

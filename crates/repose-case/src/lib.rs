@@ -37,6 +37,10 @@
 //! assert!((case.time_step_rayleigh_fraction - 0.2).abs() < 1e-12);
 //! ```
 
+// Physical fields end their docs with the unit in brackets, `[m]`, `[Pa]` (STYLE.md), which
+// rustdoc would otherwise take for links to items of those names.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 pub mod build;
 pub mod csv;
 pub mod errors;

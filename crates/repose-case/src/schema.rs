@@ -4,6 +4,66 @@
 //! Physical values are [`units`](crate::units) quantities: a bare number (SI) or a string with a
 //! unit. Names (of materials, shapes) stay strings here; [`build`](crate::build) resolves them to
 //! ids.
+//!
+//! # Keys
+//!
+//! "q" marks a physical value: a bare SI number or a string with a unit (`"6 mm"`). A vector is
+//! an array of three such values. Paths are relative to the case file's folder.
+//!
+//! | key | value | default |
+//! |---|---|---|
+//! | `[simulation]` | | required |
+//! | `duration` | q, time > 0 | required |
+//! | `time_step` | `"auto"` or q, time > 0, ≤ the smallest Rayleigh time | `"auto"` |
+//! | `time_step_fraction` | (0, 1], used with `"auto"` | 0.2 |
+//! | `gravity` | vector, acceleration | [0, 0, −9.81] |
+//! | `seed` | integer ≥ 0 | 1 |
+//! | `skin` | q, length > 0 (neighbour skin) | 0.1 × smallest sphere diameter |
+//! | `max_overlap_fraction` | (0, 1] (instability threshold) | 0.2 |
+//! | `[contact]` | | required |
+//! | `normal` | `"hertz"` | `"hertz"` |
+//! | `tangential` | `"mindlin-no-slip"`, `"mindlin-deresiewicz"` | required |
+//! | `rolling` | `"constant-torque"`, `"epsd"`, `"none"` | required |
+//! | `rolling_omega` | `"own"`, `"relative"` | `"own"` |
+//! | `rolling_lever` | `"contact-distance"`, `"sphere-radius"`, `"effective-radius"` | `"contact-distance"` |
+//! | `rolling_normal_force` | `"total"`, `"elastic"` | `"total"` |
+//! | `rolling_damping` | ≥ 0, EPSD η_r (only with `"epsd"`) | 0.3 |
+//! | `tangential_damping` | ≥ 0, C_t of eq. 7 (only with `"mindlin-deresiewicz"`) | sqrt(5/6) × normal damping ratio |
+//! | `attractive_damping` | bool | false |
+//! | `[materials.NAME]` | | |
+//! | `density` | q, density > 0 | required |
+//! | `youngs_modulus` | q, pressure > 0 | required |
+//! | `poisson_ratio` | (−1, 0.5) | required |
+//! | `[[interactions]]` | one per unordered pair that can touch | |
+//! | `materials` | [name, name] | required |
+//! | `restitution` | (0, 1] | required |
+//! | `sliding_friction` | ≥ 0 | required |
+//! | `rolling_friction` | ≥ 0 | 0 |
+//! | `[shapes.NAME]` | exactly one definition key | |
+//! | `spheres` | [[x, y, z, radius], ...], q lengths, radius > 0 | required |
+//! | `[[particles]]` | | |
+//! | `shape`, `material` | names | required |
+//! | `position` | vector, length (centre of mass) | required |
+//! | `velocity` | vector, velocity | [0, 0, 0] |
+//! | `angular_velocity` | vector, angular velocity, world frame | [0, 0, 0] |
+//! | `orientation` | [w, x, y, z], not zero, normalised | [1, 0, 0, 0] |
+//! | `[[particle_files]]` | | |
+//! | `file` | CSV path (`x,y,z,vx,vy,vz,wx,wy,wz,radius`) | required |
+//! | `material` | name | required |
+//! | `[[walls]]` | | |
+//! | `name` | unique | required |
+//! | `material` | name | required |
+//! | `plane` | `{ point, normal }` | one geometry required |
+//! | `disk` | `{ centre, normal, radius }` | |
+//! | `cylinder` | `{ base_centre, axis, radius, length, side }`, side `"inner"`/`"outer"` required | |
+//! | `cone` | `{ base_centre, axis, radius_bottom, radius_top, length, side }` | |
+//! | `mesh` | `{ file, scale }` (STL; scale in m per file unit) | scale 1 |
+//! | `velocity` | vector, velocity (prescribed translation) | [0, 0, 0] |
+//! | `remove_at` | q, time ≥ 0 | none |
+//! | `remove_when_at_rest` | `{ kinetic_energy_per_mass, after }`, not with `remove_at` | none; 1e-4 J/kg, 0 s |
+//! | `[output]` | | nothing written |
+//! | `states` | `{ every, file }`, every: q time > 0 | file `"states.csv"` |
+//! | `vtk` | `{ every, folder }`, every: q time > 0 | folder `"vtk"` |
 
 use std::collections::BTreeMap;
 
