@@ -475,3 +475,53 @@ fn errors_carry_kinds_keys_and_lines() {
     assert_eq!(errors.errors[0].kind, ErrorKind::Syntax);
     assert_eq!(errors.errors[0].location.unwrap().line, 7);
 }
+
+/// The built world runs: the minimal case's ball falls onto the floor and rebounds lower, with no
+/// instability (a check that materials, pairs, walls and settings fit together).
+#[test]
+fn the_minimal_case_runs_and_the_ball_bounces_on_the_floor() {
+    let case = good("minimal.toml");
+    let mut sim = repose_dem::stepper::Simulation::new(case.world, case.settings);
+    let dt = case.settings.time_step;
+    let steps = (0.08 / dt) as usize;
+    let mut lowest = f64::INFINITY;
+    let mut touched_at = None;
+    for k in 0..steps {
+        sim.step()
+            .unwrap_or_else(|e| panic!("unstable at step {k}: {e:?}"));
+        let z = sim.world.bodies.position[0].z;
+        lowest = lowest.min(z);
+        if touched_at.is_none() && z < 0.01 {
+            touched_at = Some(sim.world.time);
+        }
+    }
+    // Free fall through 10 mm takes sqrt(2 h / g) = 45.2 ms.
+    let t = touched_at.expect("the ball reaches the floor");
+    assert!(
+        (t - (2.0f64 * 0.01 / 9.81).sqrt()).abs() < 1e-3,
+        "touched at {t}"
+    );
+    assert!(lowest > 0.0099, "no deep overlap: {lowest}");
+    assert!(
+        sim.world.bodies.position[0].z < 0.02,
+        "rebounds lower than it fell from"
+    );
+}
+
+/// The particle-file case with a floor and a cylinder steps without instability.
+#[test]
+fn the_particle_file_case_runs() {
+    let case = good("csv_particles.toml");
+    let mut sim = repose_dem::stepper::Simulation::new(case.world, case.settings);
+    for k in 0..2000 {
+        sim.step()
+            .unwrap_or_else(|e| panic!("unstable at step {k}: {e:?}"));
+    }
+    assert!(
+        sim.world
+            .bodies
+            .position
+            .iter()
+            .all(|p| p.z > 0.0 && p.truncate().length() < 0.06)
+    );
+}
