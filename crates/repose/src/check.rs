@@ -48,7 +48,7 @@ pub fn report(case: &Case) -> String {
         } else {
             String::new()
         },
-        (case.duration / case.settings.time_step).round() as u64
+        (case.duration / case.settings.time_step - 1e-9).ceil() as u64
     );
     let _ = writeln!(
         out,

@@ -1,11 +1,6 @@
 //! The `repose` command line.
 
-mod check;
 mod cli;
-mod frames;
-mod output;
-mod run;
-mod summary;
 
 use std::io::IsTerminal;
 use std::process::ExitCode;
@@ -13,6 +8,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 use cli::{Cli, Command};
+use repose::{check, run};
 
 /// Exit code for a case that cannot run (bad input).
 const EXIT_BAD_INPUT: u8 = 2;

@@ -199,7 +199,8 @@ pub fn execute(case: Case, opts: &RunOptions) -> Result<RunOutcome> {
         .context("starting the worker threads")?;
     let duration = case.duration;
     let dt = case.settings.time_step;
-    let total_steps = (duration / dt).round().max(1.0) as u64;
+    // Enough steps to reach the duration (a step is not split to land on it exactly).
+    let total_steps = (duration / dt - 1e-9).ceil().max(1.0) as u64;
     let bar = progress_bar(opts.progress, total_steps);
 
     let mut sim = Simulation::new(case.world.clone(), case.settings);

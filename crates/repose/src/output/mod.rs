@@ -14,10 +14,7 @@
 pub mod states;
 pub mod vtk;
 
-// The re-exports are the module's API; `main` does not call it yet.
-#[allow(unused_imports)]
 pub use states::{STATES_HEADER, StatesWriter};
-#[allow(unused_imports)]
 pub use vtk::{
     Encoding, ParticleFrame, VtkSeries, WallMesh, write_particles, write_stl_ascii, write_surface,
     write_surface_with,

@@ -1,0 +1,9 @@
+//! The `repose` application: running case files and writing what users read (VTK series for
+//! ParaView, `states.csv`, `summary.json`, geometry exports). The `repose` binary is a thin
+//! command line over this library.
+
+pub mod check;
+pub mod frames;
+pub mod output;
+pub mod run;
+pub mod summary;

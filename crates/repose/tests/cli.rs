@@ -1,0 +1,173 @@
+//! Contract tests of the command line: exit codes (0 ok, 2 bad input, 3 unstable), outputs that
+//! the case-file spec fixes, and identical results for any thread count.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn repose(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_repose"))
+        .args(args)
+        .output()
+        .expect("the repose binary runs")
+}
+
+fn case(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/cases")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("repose-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn help_lists_the_commands() {
+    let o = repose(&["--help"]);
+    assert!(o.status.success());
+    let t = text(&o);
+    assert!(t.contains("run") && t.contains("check"), "{t}");
+}
+
+#[test]
+fn check_prints_rayleigh_time_and_step() {
+    let o = repose(&["check", &case("balls.toml")]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("Rayleigh time") && t.contains("time step"),
+        "{t}"
+    );
+}
+
+#[test]
+fn bad_input_exits_2_naming_the_keys() {
+    let o = repose(&["check", &case("typo.toml")]);
+    assert_eq!(o.status.code(), Some(2));
+    let t = text(&o);
+    assert!(t.contains("desnity") && t.contains("density"), "{t}");
+    assert!(t.contains("restitution"), "{t}");
+    let o = repose(&["run", &case("typo.toml")]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = repose(&["check", "no/such/case.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("no/such/case.toml"));
+    let o = repose(&["run", "--bogus-flag", &case("balls.toml")]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn unstable_run_exits_3_and_keeps_its_outputs() {
+    let dir = out_dir("unstable");
+    let o = repose(&[
+        "run",
+        &case("unstable.toml"),
+        "--out",
+        dir.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("unstable") && t.contains("particle 0") && t.contains("step"),
+        "{t}"
+    );
+    let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    assert!(summary.contains("\"status\": \"unstable"), "{summary}");
+    assert!(dir.join("states.csv").exists());
+}
+
+#[test]
+fn run_writes_the_contract_outputs() {
+    let dir = out_dir("balls");
+    let o = repose(&[
+        "run",
+        &case("balls.toml"),
+        "--out",
+        dir.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "case",
+        "simulated_time",
+        "steps",
+        "time_step",
+        "particles",
+        "spheres",
+        "wall_time",
+        "sphere_steps_per_second",
+        "threads",
+        "status",
+    ] {
+        assert!(summary.get(key).is_some(), "summary.json lacks {key}");
+    }
+    assert_eq!(summary["status"], "completed");
+    assert_eq!(summary["particles"], 3);
+    let states = std::fs::read_to_string(dir.join("states.csv")).unwrap();
+    let mut lines = states.lines();
+    assert_eq!(
+        lines.next(),
+        Some("t,id,x,y,z,vx,vy,vz,wx,wy,wz,qw,qx,qy,qz")
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows[0][0], 0.0, "the initial state comes first");
+    let t_end = summary["simulated_time"].as_f64().unwrap();
+    assert_eq!(rows.last().unwrap()[0], t_end, "the final state comes last");
+    assert_eq!(rows.len() % 3, 0, "three particles per output time");
+    let pvd = std::fs::read_to_string(dir.join("vtk/particles.pvd")).unwrap();
+    assert!(pvd.matches("<DataSet").count() >= 5, "{pvd}");
+    assert!(dir.join("vtk/walls.pvd").exists());
+    assert!(dir.join("case.resolved.toml").exists());
+}
+
+#[test]
+fn thread_count_does_not_change_the_results() {
+    let (a, b) = (out_dir("t1"), out_dir("t2"));
+    for (dir, threads) in [(&a, "1"), (&b, "2")] {
+        let o = repose(&[
+            "run",
+            &case("balls.toml"),
+            "--out",
+            dir.to_str().unwrap(),
+            "-q",
+            "--threads",
+            threads,
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let sa = std::fs::read(a.join("states.csv")).unwrap();
+    let sb = std::fs::read(b.join("states.csv")).unwrap();
+    assert!(sa == sb, "states.csv differs between 1 and 2 threads");
+}
+
+#[test]
+fn export_geometry_writes_walls() {
+    let dir = out_dir("geometry");
+    let o = repose(&[
+        "run",
+        &case("balls.toml"),
+        "--out",
+        dir.to_str().unwrap(),
+        "-q",
+        "--export-geometry",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(dir.join("geometry/plate.stl").exists() && dir.join("geometry/plate.vtp").exists());
+}
