@@ -222,7 +222,7 @@ pub fn execute(case: Case, opts: &RunOptions) -> Result<RunOutcome> {
             if let Err(e) = outputs.write(&sim, false) {
                 return (None, Err(e));
             }
-            if sim.world.step % 256 == 0 {
+            if sim.world.step.is_multiple_of(256) {
                 bar.set_position(sim.world.step);
                 let rate = sphere_steps / loop_time.as_secs_f64().max(1e-9);
                 bar.set_message(format!(
