@@ -1,6 +1,8 @@
-//! The time step as named stages: `integrate_first_half` (kick, drift), `move_walls`,
-//! `update_spheres`, `update_neighbors`, `compute_contact_forces`, `integrate_second_half` (kick),
-//! then `check_health`. Contact results go into contact-indexed buffers in parallel and are reduced
+//! The time step as named stages: `delete_particles` (every `check_every` steps) and
+//! `insert_particles`, then `integrate_first_half` (kick, drift), `move_walls`, `update_spheres`,
+//! `update_neighbors`, `compute_contact_forces`, `integrate_second_half` (kick), then
+//! `check_health`. When sinks or factories changed the bodies, the neighbour list is rebuilt
+//! (carrying contact history by stable sphere ids) and forces are recomputed before integrating. Contact results go into contact-indexed buffers in parallel and are reduced
 //! per sphere and per body in a fixed order, so results are bitwise identical for any thread count.
 
 use std::time::Instant;
@@ -9,9 +11,11 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::contact::{self, ContactHistory, ContactInput, ContactModel, Rolling, RollingLever};
+use crate::factory::{Factory, FactoryError};
 use crate::health::Instability;
 use crate::integrate;
 use crate::neighbors::{NeighborList, PairContact};
+use crate::sink::Sink;
 use crate::walls::WallTouch;
 use crate::world::{Removal, World};
 
@@ -31,7 +35,7 @@ pub struct StepSettings {
     pub skin: f64,
     /// An overlap larger than this fraction of the smaller radius is an instability [-].
     pub max_overlap_fraction: f64,
-    /// Steps between NaN checks and wall-removal checks.
+    /// Steps between NaN checks, wall-removal checks and sink checks.
     pub check_every: u64,
 }
 
@@ -74,8 +78,13 @@ pub struct Simulation {
     pub max_overlap_fraction: f64,
     /// Total force on each wall in the last step [N].
     pub wall_forces: Vec<DVec3>,
-    /// Time per stage, accumulated.
+    /// Time per stage, accumulated (insertion and deletion count under `other`).
     pub stage_times: StageTimes,
+    /// Particle factories, run at the start of every step; add them with
+    /// [`Simulation::add_factory`] to get their errors up front.
+    pub factories: Vec<Factory>,
+    /// Particle sinks, run at the start of every `check_every`-th step.
+    pub sinks: Vec<Sink>,
     forces_ready: bool,
 }
 
@@ -90,8 +99,21 @@ impl Simulation {
             max_overlap_fraction: 0.0,
             wall_forces: vec![DVec3::ZERO; nw],
             stage_times: StageTimes::default(),
+            factories: Vec::new(),
+            sinks: Vec::new(),
             forces_ready: false,
         }
+    }
+
+    /// Checks `factory` against the world (and plans an all-at-once insertion) and adds it.
+    ///
+    /// # Errors
+    /// Those of [`Factory::prepare`], e.g. [`FactoryError::RegionTooSmall`]; the factory is then
+    /// not added.
+    pub fn add_factory(&mut self, mut factory: Factory) -> Result<(), FactoryError> {
+        factory.prepare(&self.world)?;
+        self.factories.push(factory);
+        Ok(())
     }
 
     /// Tells the stepper that bodies were added to or removed from the world.
@@ -102,10 +124,22 @@ impl Simulation {
 
     /// Advances one time step.
     pub fn step(&mut self) -> Result<(), Instability> {
+        if !self.factories.is_empty() || !self.sinks.is_empty() {
+            let start = Instant::now();
+            let deleted = self.world.step.is_multiple_of(self.settings.check_every)
+                && self.delete_particles() > 0;
+            let inserted = self.insert_particles() > 0;
+            if deleted || inserted {
+                self.bodies_changed();
+            }
+            self.stage_times.other += start.elapsed().as_secs_f64();
+        }
         if !self.forces_ready {
             self.update_spheres();
             self.update_neighbors();
-            self.compute_contact_forces();
+            // Forces at the current state: no time passes, so contact histories do not advance
+            // (they already include this state's increment).
+            self.compute_contact_forces(0.0);
             self.forces_ready = true;
         }
         let dt = self.settings.time_step;
@@ -127,9 +161,9 @@ impl Simulation {
             self.rebuild_neighbors();
             lap(&mut times.neighbor_build);
         }
-        self.compute_pair_forces();
+        self.compute_pair_forces(dt);
         lap(&mut times.pair_forces);
-        self.compute_wall_forces();
+        self.compute_wall_forces(dt);
         lap(&mut times.wall_forces);
         self.reduce_forces();
         lap(&mut times.reduce);
@@ -144,6 +178,22 @@ impl Simulation {
         lap(&mut times.other);
         self.stage_times = times;
         health
+    }
+
+    /// Runs the sinks; returns how many bodies they deleted.
+    fn delete_particles(&mut self) -> usize {
+        self.sinks
+            .iter_mut()
+            .map(|s| s.apply(&mut self.world))
+            .sum()
+    }
+
+    /// Runs the factories; returns how many bodies they inserted.
+    fn insert_particles(&mut self) -> usize {
+        self.factories
+            .iter_mut()
+            .map(|f| f.insert_due(&mut self.world))
+            .sum()
     }
 
     /// Positions, orientations and half-step velocities: `v += F/m·dt/2`, `L += τ·dt/2`,
@@ -284,16 +334,16 @@ impl Simulation {
         }
     }
 
-    /// All contact forces, then per-sphere and per-body sums (with gravity).
-    fn compute_contact_forces(&mut self) {
-        self.compute_pair_forces();
-        self.compute_wall_forces();
+    /// All contact forces, then per-sphere and per-body sums (with gravity); contact histories
+    /// advance over `dt` [s].
+    fn compute_contact_forces(&mut self, dt: f64) {
+        self.compute_pair_forces(dt);
+        self.compute_wall_forces(dt);
         self.reduce_forces();
     }
 
-    /// Particle–particle contacts, into the pair buffer.
-    fn compute_pair_forces(&mut self) {
-        let dt = self.settings.time_step;
+    /// Particle–particle contacts, into the pair buffer; histories advance over `dt` [s].
+    fn compute_pair_forces(&mut self, dt: f64) {
         let world = &self.world;
         let model = world.model;
         let max_pair = self
@@ -311,9 +361,8 @@ impl Simulation {
         self.max_overlap_fraction = max_pair;
     }
 
-    /// Sphere–wall contacts, into the wall-contact buffer.
-    fn compute_wall_forces(&mut self) {
-        let dt = self.settings.time_step;
+    /// Sphere–wall contacts, into the wall-contact buffer; histories advance over `dt` [s].
+    fn compute_wall_forces(&mut self, dt: f64) {
         let world = &self.world;
         let model = world.model;
         let s = &world.spheres;
