@@ -131,27 +131,37 @@ impl Sink {
 
     /// Deletes the bodies the rule selects (through [`World::remove_bodies`], which keeps the
     /// order of the others) and returns how many. The caller must then tell the stepper that
-    /// bodies changed (`Simulation::bodies_changed`), as the stepper's sink stage does.
+    /// bodies changed (`Simulation::bodies_changed`); the stepper's own sink stage does this.
     pub fn apply(&mut self, world: &mut World) -> usize {
-        let b = &world.bodies;
-        let rule = self.rule;
-        self.remove.clear();
-        self.remove
-            .extend(b.position.iter().map(|&p| rule.deletes(p)));
-        if !self.remove.iter().any(|&r| r) {
-            return 0;
+        let mut remove = std::mem::take(&mut self.remove);
+        remove.clear();
+        remove.resize(world.bodies.len(), false);
+        let n = self.mark(world, &mut remove);
+        if n > 0 {
+            world.remove_bodies(&remove);
         }
-        let mass: f64 = self
-            .remove
-            .iter()
-            .zip(&b.mass)
-            .filter(|(r, _)| **r)
-            .map(|(_, m)| m)
-            .sum();
-        let n = world.remove_bodies(&self.remove);
-        self.report.deleted += n;
-        self.report.deleted_mass += mass;
-        self.report.last_deletion = Some(world.time);
+        self.remove = remove;
+        n
+    }
+
+    /// Marks in `remove` (one flag per body) the bodies the rule selects that are not marked
+    /// yet, and counts them as deleted by this sink (the caller removes them, e.g. with
+    /// [`World::remove_bodies`]). Returns how many it marked.
+    pub fn mark(&mut self, world: &World, remove: &mut [bool]) -> usize {
+        let b = &world.bodies;
+        let (mut n, mut mass) = (0usize, 0.0);
+        for ((flag, &p), &m) in remove.iter_mut().zip(&b.position).zip(&b.mass) {
+            if !*flag && self.rule.deletes(p) {
+                *flag = true;
+                n += 1;
+                mass += m;
+            }
+        }
+        if n > 0 {
+            self.report.deleted += n;
+            self.report.deleted_mass += mass;
+            self.report.last_deletion = Some(world.time);
+        }
         n
     }
 }

@@ -2,8 +2,12 @@
 //! `insert_particles`, then `integrate_first_half` (kick, drift), `move_walls`, `update_spheres`,
 //! `update_neighbors`, `compute_contact_forces`, `integrate_second_half` (kick), then
 //! `check_health`. When sinks or factories changed the bodies, the neighbour list is rebuilt
-//! (carrying contact history by stable sphere ids) and forces are recomputed before integrating. Contact results go into contact-indexed buffers in parallel and are reduced
-//! per sphere and per body in a fixed order, so results are bitwise identical for any thread count.
+//! (carrying contact history by stable sphere ids). Inserted bodies overlap nothing, so the
+//! forces on the others stand; forces are recomputed only when a deleted body touched a
+//! survivor (or after [`Simulation::bodies_changed`]), so that free insertion and deletion leave
+//! the other bodies' trajectories bitwise unchanged. Contact results go into contact-indexed
+//! buffers in parallel and are reduced per sphere and per body in a fixed order, so results are
+//! bitwise identical for any thread count.
 
 use std::time::Instant;
 
@@ -86,6 +90,8 @@ pub struct Simulation {
     /// Particle sinks, run at the start of every `check_every`-th step.
     pub sinks: Vec<Sink>,
     forces_ready: bool,
+    /// Scratch of the sink stage: which bodies go.
+    remove_scratch: Vec<bool>,
 }
 
 impl Simulation {
@@ -102,6 +108,7 @@ impl Simulation {
             factories: Vec::new(),
             sinks: Vec::new(),
             forces_ready: false,
+            remove_scratch: Vec::new(),
         }
     }
 
@@ -116,7 +123,9 @@ impl Simulation {
         Ok(())
     }
 
-    /// Tells the stepper that bodies were added to or removed from the world.
+    /// Tells the stepper that bodies were added to or removed from the world: the neighbour list
+    /// is rebuilt and forces are recomputed at the current state before the next step (contact
+    /// histories do not advance then). Factories and sinks run by the stepper need no call.
     pub fn bodies_changed(&mut self) {
         self.neighbors.invalidate();
         self.forces_ready = false;
@@ -126,12 +135,10 @@ impl Simulation {
     pub fn step(&mut self) -> Result<(), Instability> {
         if !self.factories.is_empty() || !self.sinks.is_empty() {
             let start = Instant::now();
-            let deleted = self.world.step.is_multiple_of(self.settings.check_every)
-                && self.delete_particles() > 0;
-            let inserted = self.insert_particles() > 0;
-            if deleted || inserted {
-                self.bodies_changed();
+            if self.world.step.is_multiple_of(self.settings.check_every) {
+                self.delete_particles();
             }
+            self.insert_particles();
             self.stage_times.other += start.elapsed().as_secs_f64();
         }
         if !self.forces_ready {
@@ -180,20 +187,63 @@ impl Simulation {
         health
     }
 
-    /// Runs the sinks; returns how many bodies they deleted.
-    fn delete_particles(&mut self) -> usize {
-        self.sinks
+    /// Runs the sinks and removes the bodies they select. If none of them touched a survivor,
+    /// the survivors' forces stand and only the neighbour list is rebuilt; otherwise forces are
+    /// recomputed ([`Simulation::bodies_changed`]).
+    fn delete_particles(&mut self) {
+        let mut remove = std::mem::take(&mut self.remove_scratch);
+        remove.clear();
+        remove.resize(self.world.bodies.len(), false);
+        let marked: usize = self
+            .sinks
             .iter_mut()
-            .map(|s| s.apply(&mut self.world))
-            .sum()
+            .map(|s| s.mark(&self.world, &mut remove))
+            .sum();
+        if marked > 0 {
+            // With forces ready the lists index the current spheres (nothing was added or
+            // removed since); an index out of range would mean otherwise: recompute then.
+            let body = &self.world.spheres.body;
+            let gone = |i: u32| {
+                body.get(i as usize)
+                    .and_then(|&b| remove.get(b as usize))
+                    .copied()
+            };
+            let touched = !self.forces_ready
+                || self.neighbors.pairs.iter().any(|p| {
+                    (p.force != DVec3::ZERO || p.history != ContactHistory::default())
+                        && match (gone(p.i), gone(p.j)) {
+                            (Some(a), Some(b)) => a != b,
+                            _ => true,
+                        }
+                });
+            self.world.remove_bodies(&remove);
+            if touched {
+                self.bodies_changed();
+            } else {
+                self.neighbors.invalidate();
+            }
+        }
+        self.remove_scratch = remove;
     }
 
-    /// Runs the factories; returns how many bodies they inserted.
-    fn insert_particles(&mut self) -> usize {
-        self.factories
+    /// Runs the factories. New bodies overlap nothing, so the forces on the others stand; a new
+    /// body's force is its weight until the next force computation, after the neighbour list
+    /// is rebuilt.
+    fn insert_particles(&mut self) {
+        let first = self.world.bodies.len();
+        let inserted: usize = self
+            .factories
             .iter_mut()
             .map(|f| f.insert_due(&mut self.world))
-            .sum()
+            .sum();
+        if inserted > 0 {
+            let b = &mut self.world.bodies;
+            for k in first..b.len() {
+                b.force[k] = b.mass[k] * self.world.gravity;
+                b.torque[k] = DVec3::ZERO;
+            }
+            self.neighbors.invalidate();
+        }
     }
 
     /// Positions, orientations and half-step velocities: `v += F/m·dt/2`, `L += τ·dt/2`,

@@ -14,7 +14,7 @@ use repose_dem::glam::{DQuat, DVec3};
 use repose_dem::ids::{MaterialId, ShapeId};
 use repose_dem::region::Region;
 use repose_dem::shape::Shape;
-use repose_dem::sink::Sink;
+use repose_dem::sink::{Sink, SinkRule};
 use repose_dem::walls::{Cylinder, Disk, Side, WallGeometry};
 use repose_dem::world::{BodyState, World};
 
@@ -412,4 +412,137 @@ fn sink_deletes_fallen_bodies_and_survivors_keep_their_contacts() {
         sim.step().unwrap();
     }
     assert_eq!(sim.world.bodies.len(), 1);
+}
+
+/// A sphere sliding to rest on a small floor, with and without a factory that drops balls far
+/// away at 500 /s and a sink that deletes them: the sphere's trajectory and its floor spring are
+/// bitwise the same. Insertion overlaps nothing and the deleted balls touch nothing, so the
+/// stepper keeps the forces it has and only rebuilds the neighbour list.
+#[test]
+fn free_insertion_and_deletion_leave_other_bodies_untouched() {
+    let r = 3e-3;
+    let run = |with_traffic: bool| {
+        let mut w = pellet_world(&[r], vec![], DVec3::new(0.0, 0.0, -9.81));
+        add_wall(
+            &mut w,
+            "floor",
+            WallGeometry::Disk(Disk::new(DVec3::ZERO, DVec3::Z, 0.02).unwrap()),
+        );
+        let x = DVec3::new(0.0, 0.0, r - 2e-6);
+        add_sphere(&mut w, 0, x, DVec3::new(0.05, 0.0, 0.0), DVec3::ZERO);
+        let mut sim = simulation(w, 2e-5, 0.3 * r);
+        if with_traffic {
+            let region = Region::Box {
+                min: DVec3::new(0.3, -0.02, 0.0),
+                max: DVec3::new(0.34, 0.02, 0.01),
+            };
+            let spec = FactorySpec::new(
+                region,
+                vec![choice(0, 1.0)],
+                1000,
+                Insertion::Rate {
+                    per_second: 500.0,
+                    start: 0.0,
+                },
+            );
+            sim.add_factory(Factory::new(spec).unwrap()).unwrap();
+            sim.sinks.push(Sink::below_height(-0.01).unwrap());
+        }
+        for _ in 0..5000 {
+            sim.step().unwrap();
+        }
+        let spring = sim
+            .neighbors
+            .walls
+            .iter()
+            .find(|c| c.sphere == 0)
+            .map(|c| c.history.tangential);
+        let deleted = sim.sinks.first().map_or(0, |s| s.report().deleted);
+        (
+            sim.world.bodies.position[0],
+            sim.world.bodies.velocity[0],
+            sim.world.bodies.omega[0],
+            spring,
+            deleted,
+        )
+    };
+    let (x0, v0, w0, xi0, _) = run(false);
+    let (x1, v1, w1, xi1, deleted) = run(true);
+    assert!(deleted > 10, "only {deleted} balls deleted");
+    assert!(xi0.is_some_and(|xi| xi != DVec3::ZERO));
+    assert_eq!((x0, v0, w0, xi0), (x1, v1, w1, xi1));
+}
+
+/// A sink that deletes a body pressed against another (no gravity): from the same step on, the
+/// survivor feels no force from it (its velocity stays as it was), and the run goes on.
+#[test]
+fn deleting_a_touching_body_releases_its_partner() {
+    let r = 3e-3;
+    let mut w = pellet_world(&[r], vec![], DVec3::ZERO);
+    add_sphere(&mut w, 0, DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+    let partner = DVec3::new(2.0 * r - 1e-5, 0.0, 0.0);
+    add_sphere(&mut w, 0, partner, DVec3::ZERO, DVec3::ZERO);
+    let mut sim = simulation(w, 2e-5, 0.3 * r);
+    sim.settings.check_every = 1;
+    for _ in 0..3 {
+        sim.step().unwrap();
+    }
+    assert!(
+        sim.world.bodies.force[1].x > 0.0,
+        "the spheres do not press"
+    );
+    sim.sinks.push(
+        Sink::new(SinkRule::Inside(Region::Box {
+            min: DVec3::splat(-r),
+            max: DVec3::splat(r),
+        }))
+        .unwrap(),
+    );
+    let v = sim.world.bodies.velocity[1];
+    sim.step().unwrap();
+    assert_eq!(sim.world.bodies.len(), 1);
+    assert_eq!(sim.sinks[0].report().deleted, 1);
+    assert_eq!(sim.world.bodies.velocity[0], v);
+    assert_eq!(sim.world.bodies.force[0], DVec3::ZERO);
+    for _ in 0..100 {
+        sim.step().unwrap();
+    }
+}
+
+/// Fixed bug: after [`Simulation::bodies_changed`] the stepper recomputed the forces at the same
+/// state with the full time step, so every change advanced each sticking contact's tangential
+/// spring by one extra `v_t·dt`. A sphere pressed onto a floor and moving slowly (sticking):
+/// flagging a change before one step moves its spring by under a tenth of one step's increment
+/// (only through the full- rather than half-step velocities of the recomputed forces).
+#[test]
+fn recomputing_forces_after_a_change_does_not_advance_contact_history() {
+    let r = 3e-3;
+    let run = |flag_at: Option<usize>| {
+        let mut w = pellet_world(&[r], vec![], DVec3::new(0.0, 0.0, -9.81));
+        add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
+        // About the static overlap (2 µm), sliding at 1 mm/s.
+        let x = DVec3::new(0.0, 0.0, r - 2e-6);
+        add_sphere(&mut w, 0, x, DVec3::new(1e-3, 0.0, 0.0), DVec3::ZERO);
+        let mut sim = simulation(w, 2e-5, 0.3 * r);
+        let mut springs = Vec::new();
+        for k in 0..10 {
+            if flag_at == Some(k) {
+                sim.bodies_changed();
+            }
+            sim.step().unwrap();
+            let c = &sim.neighbors.walls[0];
+            assert!(c.force != DVec3::ZERO, "the sphere left the floor");
+            springs.push(c.history.tangential);
+        }
+        springs
+    };
+    let steady = run(None);
+    let flagged = run(Some(9));
+    let increment = (steady[9] - steady[8]).length();
+    assert!(increment > 0.0);
+    let shift = (flagged[9] - steady[9]).length();
+    assert!(
+        shift < 0.1 * increment,
+        "the spring moved {shift} m, one step's increment is {increment} m"
+    );
 }

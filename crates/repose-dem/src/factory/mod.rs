@@ -952,6 +952,52 @@ mod tests {
         }
     }
 
+    /// A plan made before its time, then partly blocked by a body that arrived meanwhile: the
+    /// blocked bodies are placed again, all come at `at`, none overlaps the newcomer.
+    #[test]
+    fn blocked_plans_are_placed_again() {
+        let mut world = one_material_world(vec![
+            Shape::sphere("ball", 0.02),
+            Shape::sphere("boulder", 0.2),
+        ]);
+        let mut spec = FactorySpec::new(
+            unit_box(),
+            vec![choice(0, 1.0)],
+            200,
+            Insertion::AllAtOnce { at: 0.5 },
+        );
+        spec.seed = 9;
+        let mut f = Factory::new(spec).unwrap();
+        f.prepare(&world).unwrap();
+        assert_eq!(f.insert_due(&mut world), 0);
+        let centre = DVec3::splat(0.5);
+        world.add_body(
+            ShapeId(1),
+            MaterialId(0),
+            BodyState {
+                position: centre,
+                velocity: DVec3::ZERO,
+                omega: DVec3::ZERO,
+                orientation: DQuat::IDENTITY,
+            },
+            None,
+        );
+        let blocked = f
+            .pending
+            .iter()
+            .filter(|p| (p.planned.unwrap().position - centre).length() < 0.22)
+            .count();
+        assert!(blocked > 0);
+        world.time = 0.5;
+        assert_eq!(f.insert_due(&mut world), 200);
+        for p in &world.bodies.position[1..] {
+            assert!((*p - centre).length() >= 0.22 - 1e-12);
+        }
+        let r = f.report();
+        assert_eq!((r.inserted, r.pending, r.late), (200, 0, 0));
+        assert_eq!(r.first_insertion, Some(0.5));
+    }
+
     /// A rate factory into an empty world: bodies come on time, one per due time.
     #[test]
     fn rate_insertion_on_time() {
