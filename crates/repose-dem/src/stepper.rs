@@ -1,7 +1,13 @@
-//! The time step as named stages: `integrate_first_half` (kick, drift), `move_walls`,
-//! `update_spheres`, `update_neighbors`, `compute_contact_forces`, `integrate_second_half` (kick),
-//! then `check_health`. Contact results go into contact-indexed buffers in parallel and are reduced
-//! per sphere and per body in a fixed order, so results are bitwise identical for any thread count.
+//! The time step as named stages: `delete_particles` (every `check_every` steps) and
+//! `insert_particles`, then `integrate_first_half` (kick, drift), `move_walls`, `update_spheres`,
+//! `update_neighbors`, `compute_contact_forces`, `integrate_second_half` (kick), then
+//! `check_health`. When sinks or factories changed the bodies, the neighbour list is rebuilt
+//! (carrying contact history by stable sphere ids). Inserted bodies overlap nothing, so the
+//! forces on the others stand; forces are recomputed only when a deleted body touched a
+//! survivor (or after [`Simulation::bodies_changed`]), so that free insertion and deletion leave
+//! the other bodies' trajectories bitwise unchanged. Contact results go into contact-indexed
+//! buffers in parallel and are reduced per sphere and per body in a fixed order, so results are
+//! bitwise identical for any thread count.
 
 use std::time::Instant;
 
@@ -9,9 +15,11 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::contact::{self, ContactHistory, ContactInput, ContactModel, Rolling, RollingLever};
+use crate::factory::{Factory, FactoryError};
 use crate::health::Instability;
 use crate::integrate;
 use crate::neighbors::{NeighborList, PairContact};
+use crate::sink::Sink;
 use crate::walls::WallTouch;
 use crate::world::{Removal, World};
 
@@ -31,7 +39,7 @@ pub struct StepSettings {
     pub skin: f64,
     /// An overlap larger than this fraction of the smaller radius is an instability [-].
     pub max_overlap_fraction: f64,
-    /// Steps between NaN checks and wall-removal checks.
+    /// Steps between NaN checks, wall-removal checks and sink checks.
     pub check_every: u64,
 }
 
@@ -74,9 +82,16 @@ pub struct Simulation {
     pub max_overlap_fraction: f64,
     /// Total force on each wall in the last step [N].
     pub wall_forces: Vec<DVec3>,
-    /// Time per stage, accumulated.
+    /// Time per stage, accumulated (insertion and deletion count under `other`).
     pub stage_times: StageTimes,
+    /// Particle factories, run at the start of every step; add them with
+    /// [`Simulation::add_factory`] to get their errors up front.
+    pub factories: Vec<Factory>,
+    /// Particle sinks, run at the start of every `check_every`-th step.
+    pub sinks: Vec<Sink>,
     forces_ready: bool,
+    /// Scratch of the sink stage: which bodies go.
+    remove_scratch: Vec<bool>,
 }
 
 impl Simulation {
@@ -90,11 +105,27 @@ impl Simulation {
             max_overlap_fraction: 0.0,
             wall_forces: vec![DVec3::ZERO; nw],
             stage_times: StageTimes::default(),
+            factories: Vec::new(),
+            sinks: Vec::new(),
             forces_ready: false,
+            remove_scratch: Vec::new(),
         }
     }
 
-    /// Tells the stepper that bodies were added to or removed from the world.
+    /// Checks `factory` against the world (and plans an all-at-once insertion) and adds it.
+    ///
+    /// # Errors
+    /// Those of [`Factory::prepare`], e.g. [`FactoryError::RegionTooSmall`]; the factory is then
+    /// not added.
+    pub fn add_factory(&mut self, mut factory: Factory) -> Result<(), FactoryError> {
+        factory.prepare(&self.world)?;
+        self.factories.push(factory);
+        Ok(())
+    }
+
+    /// Tells the stepper that bodies were added to or removed from the world: the neighbour list
+    /// is rebuilt and forces are recomputed at the current state before the next step (contact
+    /// histories do not advance then). Factories and sinks run by the stepper need no call.
     pub fn bodies_changed(&mut self) {
         self.neighbors.invalidate();
         self.forces_ready = false;
@@ -102,10 +133,20 @@ impl Simulation {
 
     /// Advances one time step.
     pub fn step(&mut self) -> Result<(), Instability> {
+        if !self.factories.is_empty() || !self.sinks.is_empty() {
+            let start = Instant::now();
+            if self.world.step.is_multiple_of(self.settings.check_every) {
+                self.delete_particles();
+            }
+            self.insert_particles();
+            self.stage_times.other += start.elapsed().as_secs_f64();
+        }
         if !self.forces_ready {
             self.update_spheres();
             self.update_neighbors();
-            self.compute_contact_forces();
+            // Forces at the current state: no time passes, so contact histories do not advance
+            // (they already include this state's increment).
+            self.compute_contact_forces(0.0);
             self.forces_ready = true;
         }
         let dt = self.settings.time_step;
@@ -127,9 +168,9 @@ impl Simulation {
             self.rebuild_neighbors();
             lap(&mut times.neighbor_build);
         }
-        self.compute_pair_forces();
+        self.compute_pair_forces(dt);
         lap(&mut times.pair_forces);
-        self.compute_wall_forces();
+        self.compute_wall_forces(dt);
         lap(&mut times.wall_forces);
         self.reduce_forces();
         lap(&mut times.reduce);
@@ -145,6 +186,65 @@ impl Simulation {
         lap(&mut times.other);
         self.stage_times = times;
         health
+    }
+
+    /// Runs the sinks and removes the bodies they select. If none of them touched a survivor,
+    /// the survivors' forces stand and only the neighbour list is rebuilt; otherwise forces are
+    /// recomputed ([`Simulation::bodies_changed`]).
+    fn delete_particles(&mut self) {
+        let mut remove = std::mem::take(&mut self.remove_scratch);
+        remove.clear();
+        remove.resize(self.world.bodies.len(), false);
+        let marked: usize = self
+            .sinks
+            .iter_mut()
+            .map(|s| s.mark(&self.world, &mut remove))
+            .sum();
+        if marked > 0 {
+            // With forces ready the lists index the current spheres (nothing was added or
+            // removed since); an index out of range would mean otherwise: recompute then.
+            let body = &self.world.spheres.body;
+            let gone = |i: u32| {
+                body.get(i as usize)
+                    .and_then(|&b| remove.get(b as usize))
+                    .copied()
+            };
+            let touched = !self.forces_ready
+                || self.neighbors.pairs.iter().any(|p| {
+                    (p.force != DVec3::ZERO || p.history != ContactHistory::default())
+                        && match (gone(p.i), gone(p.j)) {
+                            (Some(a), Some(b)) => a != b,
+                            _ => true,
+                        }
+                });
+            self.world.remove_bodies(&remove);
+            if touched {
+                self.bodies_changed();
+            } else {
+                self.neighbors.invalidate();
+            }
+        }
+        self.remove_scratch = remove;
+    }
+
+    /// Runs the factories. New bodies overlap nothing, so the forces on the others stand; a new
+    /// body's force is its weight until the next force computation, after the neighbour list
+    /// is rebuilt.
+    fn insert_particles(&mut self) {
+        let first = self.world.bodies.len();
+        let inserted: usize = self
+            .factories
+            .iter_mut()
+            .map(|f| f.insert_due(&mut self.world))
+            .sum();
+        if inserted > 0 {
+            let b = &mut self.world.bodies;
+            for k in first..b.len() {
+                b.force[k] = b.mass[k] * self.world.gravity;
+                b.torque[k] = DVec3::ZERO;
+            }
+            self.neighbors.invalidate();
+        }
     }
 
     /// Positions, orientations and half-step velocities: `v += F/m·dt/2`, `L += τ·dt/2`,
@@ -285,16 +385,16 @@ impl Simulation {
         }
     }
 
-    /// All contact forces, then per-sphere and per-body sums (with gravity).
-    fn compute_contact_forces(&mut self) {
-        self.compute_pair_forces();
-        self.compute_wall_forces();
+    /// All contact forces, then per-sphere and per-body sums (with gravity); contact histories
+    /// advance over `dt` [s].
+    fn compute_contact_forces(&mut self, dt: f64) {
+        self.compute_pair_forces(dt);
+        self.compute_wall_forces(dt);
         self.reduce_forces();
     }
 
-    /// Particle–particle contacts, into the pair buffer.
-    fn compute_pair_forces(&mut self) {
-        let dt = self.settings.time_step;
+    /// Particle–particle contacts, into the pair buffer; histories advance over `dt` [s].
+    fn compute_pair_forces(&mut self, dt: f64) {
         let world = &self.world;
         let model = world.model;
         let max_pair = self
@@ -312,9 +412,8 @@ impl Simulation {
         self.max_overlap_fraction = max_pair;
     }
 
-    /// Sphere–wall contacts, into the wall-contact buffer.
-    fn compute_wall_forces(&mut self) {
-        let dt = self.settings.time_step;
+    /// Sphere–wall contacts, into the wall-contact buffer; histories advance over `dt` [s].
+    fn compute_wall_forces(&mut self, dt: f64) {
         let world = &self.world;
         let model = world.model;
         let s = &world.spheres;
