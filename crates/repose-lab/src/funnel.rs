@@ -1,0 +1,279 @@
+//! The phases of the funnel piling test (the paper's §2.2 and §2.3.2): fill the blocked funnel
+//! from the generator, wait until its content is at rest, remove the gate, let the funnel
+//! discharge onto the base, wait until the pile is at rest. Each phase ends on a detected event or
+//! on its time limit, and the record says which.
+
+use repose_dem::glam::DVec3;
+use repose_dem::health::Instability;
+use repose_dem::stepper::Simulation;
+
+/// When the particles count as at rest.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RestCriterion {
+    /// Mean kinetic energy per unit mass below this [J/kg].
+    pub kinetic_energy_per_mass: f64,
+    /// And no particle faster than this [m/s].
+    pub max_speed: f64,
+    /// Interval between checks [s].
+    pub check_every: f64,
+}
+
+/// What the phase runner needs to know about the apparatus.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FunnelPhases {
+    /// Index of the gate wall in `world.walls`.
+    pub gate_wall: usize,
+    /// Height of the funnel outlet above the base [m].
+    pub outlet_z: f64,
+    /// Radius of the funnel outlet [m].
+    pub outlet_radius: f64,
+    /// Rest criterion for the end of filling and of piling.
+    pub rest: RestCriterion,
+    /// Longest filling phase (insertion plus settling in the funnel) [s].
+    pub fill_time_limit: f64,
+    /// Longest discharge [s].
+    pub discharge_time_limit: f64,
+    /// Longest settling of the pile after the discharge [s].
+    pub settle_time_limit: f64,
+    /// Upper bound on the simulated time of the whole test [s].
+    pub duration: f64,
+}
+
+/// One phase as it happened.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhaseRecord {
+    /// `fill`, `discharge` or `settle`.
+    pub name: &'static str,
+    /// Simulated start and end [s].
+    pub start: f64,
+    pub end: f64,
+    /// How it ended, in words (`"at rest"`, `"funnel empty"`, `"time limit"`, ...).
+    pub ended_by: String,
+    /// Wall-clock time spent [s].
+    pub wall_time: f64,
+    /// Steps taken.
+    pub steps: u64,
+}
+
+/// How the test ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FunnelStatus {
+    /// All phases ended on their events; the pile can be measured.
+    Completed,
+    /// A phase ran into its time limit; the pile is measured, with this warning.
+    TimeLimit(&'static str),
+    /// The pile grew up to the funnel outlet and the flow stopped (the paper's pellet base below
+    /// 100 mm): no angle is reported.
+    PileReachedOutlet,
+    /// Pellets stayed in the funnel although the pile is below the outlet: an arch blocked it.
+    Jammed,
+    /// The run went unstable.
+    Unstable(Instability),
+}
+
+impl FunnelStatus {
+    /// The status in words for `summary.json`.
+    pub fn describe(&self) -> String {
+        match self {
+            FunnelStatus::Completed => "completed".into(),
+            FunnelStatus::TimeLimit(phase) => {
+                format!("completed (the {phase} phase ended on its time limit, not at rest)")
+            }
+            FunnelStatus::PileReachedOutlet => "pile reached the funnel outlet: the flow stopped \
+                and no angle can be measured (as in the paper's pellet base below 100 mm)"
+                .into(),
+            FunnelStatus::Jammed => {
+                "the funnel outlet jammed: pellets stayed in the funnel above a pile that does not \
+                 reach it"
+                    .into()
+            }
+            FunnelStatus::Unstable(e) => format!("unstable: {e}"),
+        }
+    }
+
+    /// Whether the pile may be measured.
+    pub fn measurable(&self) -> bool {
+        matches!(self, FunnelStatus::Completed | FunnelStatus::TimeLimit(_))
+    }
+}
+
+/// The result of the phase runner.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FunnelOutcome {
+    pub phases: Vec<PhaseRecord>,
+    pub status: FunnelStatus,
+    /// Bodies still above the outlet at the end.
+    pub left_in_funnel: usize,
+}
+
+/// Mean kinetic energy per unit mass [J/kg] and the largest body speed [m/s].
+pub fn motion(sim: &Simulation) -> (f64, f64) {
+    let w = &sim.world;
+    let m = w.total_mass();
+    let e = if m > 0.0 { w.kinetic_energy() / m } else { 0.0 };
+    let v = w
+        .bodies
+        .velocity
+        .iter()
+        .map(|v| v.length())
+        .fold(0.0, f64::max);
+    (e, v)
+}
+
+fn at_rest(sim: &Simulation, rest: &RestCriterion) -> bool {
+    let (e, v) = motion(sim);
+    e < rest.kinetic_energy_per_mass && v < rest.max_speed
+}
+
+/// Bodies whose centre is above the funnel outlet.
+pub fn in_funnel(sim: &Simulation, outlet_z: f64) -> usize {
+    sim.world
+        .bodies
+        .position
+        .iter()
+        .filter(|p| p.z > outlet_z)
+        .count()
+}
+
+/// Whether the pile touches the outlet: a body below the outlet, within its radius of the axis,
+/// reaching up to within one sphere diameter of the outlet plane.
+fn pile_at_outlet(sim: &Simulation, phases: &FunnelPhases) -> bool {
+    let s = &sim.world.spheres;
+    s.position.iter().zip(&s.radius).any(|(p, r)| {
+        let horizontal = DVec3::new(p.x, p.y, 0.0).length();
+        p.z <= phases.outlet_z
+            && p.z + 3.0 * r >= phases.outlet_z
+            && horizontal <= phases.outlet_radius + r
+    })
+}
+
+/// Runs the phases on `sim`. `after_step` is called after every step (outputs, progress); an error
+/// from it stops the run and is returned.
+pub fn run<E>(
+    sim: &mut Simulation,
+    phases: &FunnelPhases,
+    mut after_step: impl FnMut(&Simulation, &'static str) -> Result<(), E>,
+) -> Result<FunnelOutcome, E> {
+    let dt = sim.settings.time_step;
+    let check_steps = ((phases.rest.check_every / dt).round() as u64).max(1);
+    let mut records = Vec::new();
+    let mut status = FunnelStatus::Completed;
+    let mut run_phase = |sim: &mut Simulation,
+                         records: &mut Vec<PhaseRecord>,
+                         name: &'static str,
+                         limit: f64,
+                         done: &dyn Fn(&Simulation) -> Option<String>|
+     -> Result<Result<String, Instability>, E> {
+        step_phase(sim, records, phases, check_steps, name, limit, done, &mut after_step)
+    };
+
+    let rest = phases.rest;
+    // 1. Fill: every pellet inserted, and the funnel's content at rest.
+    let fill_done = |sim: &Simulation| -> Option<String> {
+        let inserted = sim.factories.iter().all(|f| f.is_done());
+        (inserted && at_rest(sim, &rest)).then(|| "at rest".to_string())
+    };
+    match run_phase(sim, &mut records, "fill", phases.fill_time_limit, &fill_done)? {
+        Err(e) => return Ok(finish(records, FunnelStatus::Unstable(e), sim, phases)),
+        Ok(why) if why != "at rest" => status = FunnelStatus::TimeLimit("fill"),
+        Ok(_) => {}
+    }
+
+    // 2. Open the outlet.
+    let gate = &mut sim.world.walls[phases.gate_wall];
+    gate.active = false;
+    gate.removed_at = Some(sim.world.time);
+    sim.neighbors.invalidate();
+
+    // 3. Discharge: until the funnel is empty, or the flow has stopped.
+    let outlet_z = phases.outlet_z;
+    let discharge_done = |sim: &Simulation| -> Option<String> {
+        if in_funnel(sim, outlet_z) == 0 {
+            return Some("funnel empty".into());
+        }
+        at_rest(sim, &rest).then(|| "flow stopped".to_string())
+    };
+    match run_phase(sim, &mut records, "discharge", phases.discharge_time_limit, &discharge_done)? {
+        Err(e) => return Ok(finish(records, FunnelStatus::Unstable(e), sim, phases)),
+        Ok(why) if why == "funnel empty" => {}
+        Ok(_) => {
+            let stuck = if pile_at_outlet(sim, phases) {
+                FunnelStatus::PileReachedOutlet
+            } else {
+                FunnelStatus::Jammed
+            };
+            return Ok(finish(records, stuck, sim, phases));
+        }
+    }
+
+    // 4. The pile comes to rest.
+    let settle_done = |sim: &Simulation| at_rest(sim, &rest).then(|| "at rest".to_string());
+    match run_phase(sim, &mut records, "settle", phases.settle_time_limit, &settle_done)? {
+        Err(e) => return Ok(finish(records, FunnelStatus::Unstable(e), sim, phases)),
+        Ok(why) if why != "at rest" && status == FunnelStatus::Completed => {
+            status = FunnelStatus::TimeLimit("settle")
+        }
+        Ok(_) => {}
+    }
+    Ok(finish(records, status, sim, phases))
+}
+
+/// Steps until `done` says the phase is over, or its time limit, or the test's duration; records
+/// the phase and returns how it ended (or the instability that stopped it).
+#[allow(clippy::too_many_arguments)]
+fn step_phase<E>(
+    sim: &mut Simulation,
+    records: &mut Vec<PhaseRecord>,
+    phases: &FunnelPhases,
+    check_steps: u64,
+    name: &'static str,
+    limit: f64,
+    done: &dyn Fn(&Simulation) -> Option<String>,
+    after_step: &mut impl FnMut(&Simulation, &'static str) -> Result<(), E>,
+) -> Result<Result<String, Instability>, E> {
+    let start = sim.world.time;
+    let clock = std::time::Instant::now();
+    let first_step = sim.world.step;
+    let ended = loop {
+        if let Err(e) = sim.step() {
+            break Err(e);
+        }
+        after_step(sim, name)?;
+        if (sim.world.step - first_step).is_multiple_of(check_steps)
+            && let Some(why) = done(sim)
+        {
+            break Ok(why);
+        }
+        if sim.world.time - start >= limit {
+            break Ok("time limit".to_string());
+        }
+        if sim.world.time >= phases.duration {
+            break Ok("duration reached".to_string());
+        }
+    };
+    records.push(PhaseRecord {
+        name,
+        start,
+        end: sim.world.time,
+        ended_by: match &ended {
+            Ok(why) => why.clone(),
+            Err(_) => "instability".into(),
+        },
+        wall_time: clock.elapsed().as_secs_f64(),
+        steps: sim.world.step - first_step,
+    });
+    Ok(ended)
+}
+
+fn finish(
+    phases: Vec<PhaseRecord>,
+    status: FunnelStatus,
+    sim: &Simulation,
+    p: &FunnelPhases,
+) -> FunnelOutcome {
+    FunnelOutcome {
+        phases,
+        status,
+        left_in_funnel: in_funnel(sim, p.outlet_z),
+    }
+}
