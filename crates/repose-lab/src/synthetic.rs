@@ -31,8 +31,9 @@
 //!   layer's (so no interior sphere reaches the surface). The interior only feeds the sphere count,
 //!   the footprint (the lowest layer) and the pictures.
 //!
-//! It is a geometric test object, not a mechanically stable packing: neighbours may overlap by up
-//! to the noise amplitude and the jitter (0.2 a), and every sphere is its own body.
+//! It is a geometric test object, not a mechanically stable packing: spheres may overlap a little
+//! (lattice jitter, noise, and where an interior layer meets the sloping surface layer), and every
+//! sphere is its own body.
 
 use glam::DVec3;
 use thiserror::Error;
