@@ -511,45 +511,37 @@ impl Simulation {
         self.max_overlap_fraction = self.max_overlap_fraction.max(max_wall);
     }
 
-    /// Per-sphere and per-body sums of the contact buffers, plus gravity.
+    /// Per-body sums of the contact buffers plus gravity: each component sphere's contacts in
+    /// adjacency order, then the spheres in order (one pass; no per-sphere arrays).
     fn reduce_forces(&mut self) {
-        // Per-sphere sums in adjacency order.
         let nl = &self.neighbors;
-        let s = &mut self.world.spheres;
-        (s.force.par_iter_mut(), s.torque.par_iter_mut())
-            .into_par_iter()
-            .enumerate()
-            .with_min_len(2048)
-            .for_each(|(i, (f, t))| {
-                let mut force = DVec3::ZERO;
-                let mut torque = DVec3::ZERO;
-                let (a, b) = (
-                    nl.adjacency_offsets[i] as usize,
-                    nl.adjacency_offsets[i + 1] as usize,
-                );
-                for &e in &nl.adjacency[a..b] {
-                    let p = &nl.pairs[(e >> 1) as usize];
-                    if e & 1 == 0 {
-                        force += p.force;
-                        torque += p.torque_i;
-                    } else {
-                        force -= p.force;
-                        torque += p.torque_j;
-                    }
-                }
-                let (a, b) = (nl.wall_offsets[i] as usize, nl.wall_offsets[i + 1] as usize);
-                for c in &nl.walls[a..b] {
-                    force += c.force;
-                    torque += c.torque;
-                }
-                *f = force;
-                *t = torque;
-            });
-
-        // Per-body sums (spheres of a body are contiguous) plus gravity.
         let g = self.world.gravity;
         let s = &self.world.spheres;
         let b = &mut self.world.bodies;
+        let sphere_load = |i: usize| -> (DVec3, DVec3) {
+            let mut force = DVec3::ZERO;
+            let mut torque = DVec3::ZERO;
+            let (a, e) = (
+                nl.adjacency_offsets[i] as usize,
+                nl.adjacency_offsets[i + 1] as usize,
+            );
+            for &entry in &nl.adjacency[a..e] {
+                let p = &nl.pairs[(entry >> 1) as usize];
+                if entry & 1 == 0 {
+                    force += p.force;
+                    torque += p.torque_i;
+                } else {
+                    force -= p.force;
+                    torque += p.torque_j;
+                }
+            }
+            let (a, e) = (nl.wall_offsets[i] as usize, nl.wall_offsets[i + 1] as usize);
+            for c in &nl.walls[a..e] {
+                force += c.force;
+                torque += c.torque;
+            }
+            (force, torque)
+        };
         (
             b.force.par_iter_mut(),
             b.torque.par_iter_mut(),
@@ -558,14 +550,15 @@ impl Simulation {
             b.mass.par_iter(),
         )
             .into_par_iter()
-            .with_min_len(2048)
+            .with_min_len(1024)
             .for_each(|(f, t, first, count, m)| {
                 let (a, e) = (*first as usize, (*first + *count) as usize);
                 let mut force = *m * g;
                 let mut torque = DVec3::ZERO;
                 for k in a..e {
-                    force += s.force[k];
-                    torque += s.torque[k] + s.arm[k].cross(s.force[k]);
+                    let (fk, tk) = sphere_load(k);
+                    force += fk;
+                    torque += tk + s.arm[k].cross(fk);
                 }
                 *f = force;
                 *t = torque;

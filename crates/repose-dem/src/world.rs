@@ -33,10 +33,6 @@ pub struct Spheres {
     pub material: Vec<u16>,
     /// Stable id, unique over the run (keys contact history).
     pub uid: Vec<u32>,
-    /// Contact force [N].
-    pub force: Vec<DVec3>,
-    /// Contact torque about the sphere centre [N·m].
-    pub torque: Vec<DVec3>,
 }
 
 impl Spheres {
@@ -265,8 +261,6 @@ impl World {
             sp.body.push(b as u32);
             sp.material.push(material.0);
             sp.uid.push(self.next_sphere_uid);
-            sp.force.push(DVec3::ZERO);
-            sp.torque.push(DVec3::ZERO);
             self.next_sphere_uid += 1;
         }
         BodyId(b as u32)
@@ -329,8 +323,6 @@ impl World {
         retain(&mut s.body, &keep_sphere);
         retain(&mut s.material, &keep_sphere);
         retain(&mut s.uid, &keep_sphere);
-        retain(&mut s.force, &keep_sphere);
-        retain(&mut s.torque, &keep_sphere);
         for body in s.body.iter_mut() {
             *body = new_index[*body as usize];
         }

@@ -99,7 +99,8 @@ fn impact(
         } else {
             2.0 * radius - (s.position[1].x - s.position[0].x)
         };
-        let f = s.force[s.len() - 1].length();
+        // No gravity: the body force is the contact force.
+        let f = sim.world.bodies.force[s.len() - 1].length();
         if f > 0.0 {
             first.get_or_insert(sim.world.time);
             last = sim.world.time;
