@@ -6,25 +6,34 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use glam::{DQuat, DVec3};
-use repose_dem::body::{principal_frame, union_of_spheres};
+use repose_dem::body::{
+    MassModel, PaperClass, PelletChain, PelletError, principal_frame, solid_cylinder,
+    union_of_spheres,
+};
 use repose_dem::contact::{
     ContactModel, Normal, Rolling, RollingLever, RollingNormalForce, RollingOmega, Tangential,
 };
+use repose_dem::factory::{Factory, FactoryError, Insertion, ShapeChoice};
 use repose_dem::ids::{MaterialId, ShapeId};
 use repose_dem::material::{Interaction, Material, PairTable};
+use repose_dem::region::Region;
 use repose_dem::shape::Shape;
+use repose_dem::sink::{Sink, SinkRule};
 use repose_dem::stepper::StepSettings;
 use repose_dem::timestep::rayleigh_time;
 use repose_dem::walls::{Cone, Cylinder, Disk, Plane, Side, WallGeometry};
-use repose_dem::world::{BodyState, Removal, Wall, World};
+use repose_dem::world::{BodyState, ContactMass, Removal, Wall, World};
 
 use crate::csv::{CsvSphere, read_particle_file};
 use crate::document::{index, join};
 use crate::errors::{CaseError, ErrorKind};
+use crate::experiment::{BELOW_BASE_SINK, FunnelRepose, GENERATOR_FACTORY, expand_funnel};
 use crate::read::Partial;
 use crate::schema::{
-    CaseFile, Contact, RollingChoice, RollingLeverChoice, RollingNormalForceChoice,
-    RollingOmegaChoice, ShapeSpec, SideChoice, TangentialChoice, TimeStep, WallSpec,
+    BaseChoice, CaseFile, Contact, ContactMassChoice, DEFAULT_BORDER_HEIGHT, MixSpec,
+    PelletMassChoice, PelletSpec, RegionSpec, RollingChoice, RollingLeverChoice,
+    RollingNormalForceChoice, RollingOmegaChoice, ShapeSpec, SideChoice, TangentialChoice,
+    TimeStep, WallSpec,
 };
 use crate::units::{Length, si3};
 use crate::validate::{Problems, num};
@@ -111,6 +120,20 @@ pub struct Case {
     pub min_rayleigh_time: f64,
     /// The time step as a fraction of [`Self::min_rayleigh_time`] [-].
     pub time_step_rayleigh_fraction: f64,
+    /// Particle factories, checked against [`Self::world`] (and, for all-at-once insertion,
+    /// planned) with `Factory::prepare`: those of `[[factories]]` in file order, then an
+    /// experiment's. Give them to the stepper (`Simulation::factories`).
+    pub factories: Vec<Factory>,
+    /// The name of each of [`Self::factories`].
+    pub factory_names: Vec<String>,
+    /// Particle sinks: those of `[[sinks]]` in file order, then an experiment's. Give them to the
+    /// stepper (`Simulation::sinks`).
+    pub sinks: Vec<Sink>,
+    /// The name of each of [`Self::sinks`].
+    pub sink_names: Vec<String>,
+    /// The experiment preset, resolved, when the case has one. Its walls, factory and sink are
+    /// in [`Self::world`], [`Self::factories`] and [`Self::sinks`].
+    pub experiment: Option<FunnelRepose>,
     /// What to write.
     pub output: OutputSettings,
     /// Warnings: things that run, but probably not as meant. One line each.
@@ -157,9 +180,17 @@ pub fn contact_model(c: &Contact) -> ContactModel {
 
 /// The engine shape of a shape definition: one sphere is [`Shape::sphere`] (its centre is the
 /// centre of mass, wherever the user put it); several are the union of spheres with its mass
-/// properties and principal frame.
+/// properties and principal frame; a pellet is its chain with the mass properties of its mass
+/// model.
 pub fn build_shape(name: &str, spec: &ShapeSpec) -> Result<Shape, String> {
-    let ShapeSpec::Spheres(spheres) = spec;
+    let spheres = match spec {
+        ShapeSpec::Spheres(spheres) => spheres,
+        ShapeSpec::Pellet(p) => {
+            return build_pellet(name, p)
+                .map(|(shape, _)| shape)
+                .map_err(|(_, e)| e.to_string());
+        }
+    };
     let spheres: Vec<(DVec3, f64)> = spheres
         .iter()
         .map(|s| (DVec3::new(s[0].si(), s[1].si(), s[2].si()), s[3].si()))
@@ -180,6 +211,131 @@ pub fn build_shape(name: &str, spec: &ShapeSpec) -> Result<Shape, String> {
         frame.rotation,
         frame.moments,
     ))
+}
+
+/// The chain of a pellet and its shape; on failure, the key of the pellet table that is at fault
+/// and why.
+pub fn build_pellet(
+    name: &str,
+    p: &PelletSpec,
+) -> Result<(Shape, PelletChain), (&'static str, PelletError)> {
+    let n = usize::try_from(p.spheres).unwrap_or(usize::MAX);
+    let d = p.sphere_diameter.si();
+    let pellet_diameter = p.pellet_diameter_si();
+    let model = p.mass_model();
+    let cylinder_of = |chain: &PelletChain| -> Result<_, PelletError> {
+        Ok(match model {
+            PelletMassChoice::Union => chain.mass_properties()?,
+            PelletMassChoice::Cylinder => solid_cylinder(pellet_diameter, chain.length())?,
+        })
+    };
+    let (chain, props) = if let Some(l) = p.length {
+        let chain = PelletChain::with_length(n, d, l.si()).map_err(|e| ("length", e))?;
+        (chain, cylinder_of(&chain).map_err(|e| ("mass", e))?)
+    } else if let Some(v) = p.volume {
+        let chain = PelletChain::with_volume(n, d, v.si()).map_err(|e| ("volume", e))?;
+        (chain, cylinder_of(&chain).map_err(|e| ("mass", e))?)
+    } else if let Some(v) = p.class_volume {
+        let class = PaperClass::length_matched(n, d, pellet_diameter, v.si())
+            .map_err(|e| ("class_volume", e))?;
+        let model = match model {
+            PelletMassChoice::Union => MassModel::SphereUnion,
+            PelletMassChoice::Cylinder => MassModel::SolidCylinder,
+        };
+        (class.chain, *class.mass_properties(model))
+    } else {
+        return Err(("length", PelletError::InvalidLength { length: f64::NAN }));
+    };
+    Ok((
+        Shape::with_mass_properties(name, &chain.sphere_centres(), &props),
+        chain,
+    ))
+}
+
+/// The engine region of a region table.
+pub fn region(r: &RegionSpec) -> Region {
+    match r {
+        RegionSpec::Cylinder(c) => Region::Cylinder {
+            base_centre: si3(&c.base_centre),
+            axis: dvec(c.axis),
+            radius: c.radius.si(),
+            length: c.length.si(),
+        },
+        RegionSpec::Box(b) => Region::Box {
+            min: si3(&b.min),
+            max: si3(&b.max),
+        },
+    }
+}
+
+/// The shape choices of a mix, when every name in it resolves.
+fn shape_choices(
+    mix: &[MixSpec],
+    shape_id: &BTreeMap<&str, ShapeId>,
+    material_id: &BTreeMap<&str, MaterialId>,
+) -> Option<Vec<ShapeChoice>> {
+    mix.iter()
+        .map(|m| {
+            Some(ShapeChoice {
+                shape: *shape_id.get(m.shape.as_str())?,
+                material: *material_id.get(m.material.as_str())?,
+                fraction: m.fraction.unwrap_or(1.0),
+                mass_override: None,
+            })
+        })
+        .collect()
+}
+
+/// Makes a factory and checks it against the world; problems are reported at `key`.
+fn make_factory(
+    key: &str,
+    name: &str,
+    spec: repose_dem::factory::FactorySpec,
+    world: &World,
+    out: &mut Problems<'_, '_>,
+) -> Option<Factory> {
+    let result = Factory::new(spec).and_then(|mut f| f.prepare(world).map(|()| f));
+    match result {
+        Ok(f) => Some(f),
+        Err(FactoryError::RegionTooSmall {
+            requested,
+            fitted,
+            attempts,
+        }) => {
+            out.error(
+                ErrorKind::OutOfRange,
+                join(key, "count"),
+                format!(
+                    "factory `{name}`: its region holds only {fitted} of the {requested} particles \
+                     asked for at once (each tried {attempts} times at random)"
+                ),
+                Some(format!(
+                    "lower count to at most {fitted}, make the region larger, or insert at a \
+                     rate instead of at once (rate = \"2000 /s\" in place of at), so that the \
+                     particles fall out of the region before the next ones come"
+                )),
+            );
+            None
+        }
+        Err(e @ FactoryError::ShapeDoesNotFit { .. }) => {
+            out.error(
+                ErrorKind::OutOfRange,
+                join(key, "region"),
+                format!("factory `{name}`: {e}"),
+                None,
+            );
+            None
+        }
+        Err(e) => {
+            out.error(
+                ErrorKind::InvalidValue,
+                key.to_string(),
+                format!("factory `{name}`: {e}"),
+                None,
+            );
+            None
+        }
+    }
 }
 
 fn material_in_range(m: &Material) -> bool {
@@ -241,8 +397,52 @@ pub(crate) fn build(
     // Shapes defined in the file, then one sphere shape per distinct radius of the particle files.
     let mut shapes: Vec<Shape> = Vec::new();
     let mut shape_id: BTreeMap<&str, ShapeId> = BTreeMap::new();
+    let mut pellet_notes: Vec<String> = Vec::new();
     for (n, spec) in &p.shapes {
-        let ShapeSpec::Spheres(spheres) = spec;
+        let spheres = match spec {
+            ShapeSpec::Spheres(spheres) => spheres,
+            ShapeSpec::Pellet(pellet) => {
+                let key = join(&join("shapes", n), "pellet");
+                let reported = out
+                    .errors
+                    .iter()
+                    .any(|e| e.key == key || e.key.starts_with(&format!("{key}.")));
+                if reported {
+                    continue;
+                }
+                match build_pellet(n, pellet) {
+                    Ok((shape, chain)) => {
+                        pellet_notes.push(format!(
+                            "# shape `{n}`: {} sphere(s) of {} m, {} m apart; {} m long, union \
+                             volume {} m^3, mass volume {} m^3",
+                            chain.spheres,
+                            num(chain.sphere_diameter),
+                            num(chain.spacing),
+                            num(chain.length()),
+                            chain.volume().map(num).unwrap_or_else(|_| "?".into()),
+                            num(shape.volume)
+                        ));
+                        shape_id.insert(n, ShapeId(shapes.len() as u32));
+                        shapes.push(shape);
+                    }
+                    Err((at, e)) => out.error(
+                        ErrorKind::Shape,
+                        join(&key, at),
+                        format!("pellet `{n}`: {e}"),
+                        Some(match e {
+                            PelletError::VolumeOutOfReach { .. } => {
+                                "change the number of spheres or their diameter, or give \
+                                 class_volume (the chain then gets the real pellet's length and, \
+                                 with mass = \"cylinder\", its mass)"
+                                    .to_string()
+                            }
+                            _ => "change the number of spheres or their diameter".to_string(),
+                        }),
+                    ),
+                }
+                continue;
+            }
+        };
         let radii_ok = spheres.iter().all(|s| s[3].si() > 0.0);
         if spheres.is_empty() || !radii_ok {
             continue; // already reported
@@ -334,6 +534,23 @@ pub(crate) fn build(
     for (m, s) in &csv_particles {
         note(*m, s.radius);
     }
+    // The shapes that factories (and an experiment) will insert.
+    let funnel = p.experiment.as_ref().and_then(|e| e.funnel_repose.as_ref());
+    let mixes = p
+        .factories
+        .iter()
+        .map(|(_, f)| &f.mix)
+        .chain(funnel.map(|f| &f.mix));
+    for mix in mixes {
+        for m in mix {
+            if let (Some(&s), Some(&mat)) = (
+                shape_id.get(m.shape.as_str()),
+                material_id.get(m.material.as_str()),
+            ) {
+                note(mat, shapes[s.0 as usize].min_radius());
+            }
+        }
+    }
     let mut rayleigh_times: Vec<RayleighTime> = Vec::new();
     for (&m, &r) in &smallest {
         let material = &materials[m.0 as usize];
@@ -396,6 +613,28 @@ pub(crate) fn build(
         });
     }
 
+    // The experiment's walls, after the user's.
+    let mut experiment: Option<FunnelRepose> = None;
+    if let Some(f) = funnel
+        && let Some(&material) = material_id.get(f.wall_material.as_str())
+        && out.errors.is_empty()
+    {
+        let factory = p.factories.len();
+        let sink = p.sinks.len();
+        match expand_funnel(f, material, walls.len(), factory, sink) {
+            Ok((resolved, more)) => {
+                walls.extend(more);
+                experiment = Some(resolved);
+            }
+            Err(e) => out.error(
+                ErrorKind::WallGeometry,
+                "experiment.funnel_repose",
+                format!("the funnel_repose geometry cannot be built: {e}"),
+                None,
+            ),
+        }
+    }
+
     if !out.errors.is_empty() {
         return None;
     }
@@ -441,6 +680,11 @@ pub(crate) fn build(
         contact_model(contact),
         si3(&file.simulation.gravity),
     );
+    // Read in add_body: set before any body is added.
+    world.contact_mass = match contact.contact_mass {
+        ContactMassChoice::Body => ContactMass::Body,
+        ContactMassChoice::SphereShare => ContactMass::SphereShare,
+    };
     for pl in &placed {
         world.add_body(pl.shape, pl.material, pl.state, None);
     }
@@ -462,8 +706,130 @@ pub(crate) fn build(
     }
     world.walls = walls;
 
+    // Factories, checked against the world with its bodies and walls; then sinks.
+    let seed = file.simulation.seed;
+    let mut factories: Vec<Factory> = Vec::new();
+    let mut factory_names: Vec<String> = Vec::new();
+    for (i, f) in &p.factories {
+        let key = index("factories", *i);
+        let Some(choices) = shape_choices(&f.mix, &shape_id, &material_id) else {
+            continue;
+        };
+        let insertion = match (f.rate, f.at) {
+            (Some(rate), _) => Insertion::Rate {
+                per_second: rate.si(),
+                start: f.start.map(|t| t.si()).unwrap_or(0.0),
+            },
+            (None, Some(at)) => Insertion::AllAtOnce { at: at.si() },
+            (None, None) => continue,
+        };
+        let count = usize::try_from(f.count).unwrap_or(usize::MAX);
+        let mut spec =
+            repose_dem::factory::FactorySpec::new(region(&f.region), choices, count, insertion);
+        spec.velocity = si3(&f.velocity);
+        spec.avoid_walls = f.avoid_walls;
+        spec.seed = seed;
+        spec.stream = factories.len() as u64;
+        if let Some(factory) = make_factory(&key, &f.name, spec, &world, out) {
+            factories.push(factory);
+            factory_names.push(f.name.clone());
+        }
+    }
+    let mut sinks: Vec<Sink> = Vec::new();
+    let mut sink_names: Vec<String> = Vec::new();
+    for (i, s) in &p.sinks {
+        let key = index("sinks", *i);
+        let rule = if let Some(b) = &s.below {
+            SinkRule::BelowPlane {
+                point: si3(&b.point),
+                normal: dvec(b.normal),
+            }
+        } else if let Some(r) = &s.outside {
+            SinkRule::Outside(region(r))
+        } else if let Some(r) = &s.inside {
+            SinkRule::Inside(region(r))
+        } else {
+            continue;
+        };
+        match Sink::new(rule) {
+            Ok(sink) => {
+                sinks.push(sink);
+                sink_names.push(s.name.clone());
+            }
+            Err(e) => out.error(
+                ErrorKind::InvalidValue,
+                key,
+                format!("sink `{}`: {e}", s.name),
+                None,
+            ),
+        }
+    }
+    if let (Some(f), Some(e)) = (funnel, experiment.as_mut()) {
+        let key = "experiment.funnel_repose";
+        if let Some(choices) = shape_choices(&f.mix, &shape_id, &material_id) {
+            let mut spec = repose_dem::factory::FactorySpec::new(
+                e.generator_region(),
+                choices,
+                e.count,
+                Insertion::Rate {
+                    per_second: e.rate,
+                    start: 0.0,
+                },
+            );
+            spec.avoid_walls = true;
+            spec.seed = seed;
+            spec.stream = factories.len() as u64;
+            e.factory = factories.len();
+            if let Some(factory) = make_factory(key, GENERATOR_FACTORY, spec, &world, out) {
+                factories.push(factory);
+                factory_names.push(GENERATOR_FACTORY.to_string());
+            }
+        }
+        e.sink = sinks.len();
+        match Sink::below_height(e.sink_z) {
+            Ok(sink) => {
+                sinks.push(sink);
+                sink_names.push(BELOW_BASE_SINK.to_string());
+            }
+            Err(err) => out.error(ErrorKind::InvalidValue, key, err.to_string(), None),
+        }
+    }
+    if !out.errors.is_empty() {
+        return None;
+    }
+
     // The resolved case.
     let mut resolved = file.clone();
+    for shape in resolved.shapes.values_mut() {
+        if let ShapeSpec::Pellet(pellet) = shape {
+            pellet.mass = Some(pellet.mass_model());
+            if pellet.uses_pellet_diameter() {
+                pellet.pellet_diameter = Some(Length::new(pellet.pellet_diameter_si()));
+            }
+        }
+    }
+    let fill_fractions = |mix: &mut Vec<MixSpec>| {
+        if let [single] = mix.as_mut_slice() {
+            single.fraction.get_or_insert(1.0);
+        }
+    };
+    for f in &mut resolved.factories {
+        if f.rate.is_some() {
+            f.start.get_or_insert(crate::units::Time::new(0.0));
+        }
+        fill_fractions(&mut f.mix);
+    }
+    if let Some(f) = resolved
+        .experiment
+        .as_mut()
+        .and_then(|e| e.funnel_repose.as_mut())
+    {
+        if f.base == BaseChoice::PelletBed {
+            f.border_height
+                .get_or_insert(Length::new(DEFAULT_BORDER_HEIGHT));
+        }
+        fill_fractions(&mut f.mix);
+    }
     resolved.simulation.skin = Some(Length::new(skin));
     if resolved.contact.rolling == RollingChoice::Epsd && resolved.contact.rolling_damping.is_none()
     {
@@ -493,6 +859,10 @@ pub(crate) fn build(
             num(m.radius)
         )),
         None => header.push_str(&format!("# time step {} s\n", num(time_step))),
+    }
+    for note in &pellet_notes {
+        header.push_str(note);
+        header.push('\n');
     }
     let body = match toml::to_string(&resolved) {
         Ok(t) => t,
@@ -533,6 +903,11 @@ pub(crate) fn build(
         min_rayleigh_time: min.map(|m| m.time).unwrap_or(f64::NAN),
         time_step_rayleigh_fraction: fraction,
         rayleigh_times,
+        factories,
+        factory_names,
+        sinks,
+        sink_names,
+        experiment,
         output,
         warnings: Vec::new(),
         resolved,
@@ -704,6 +1079,7 @@ fn side(s: SideChoice) -> Side {
     match s {
         SideChoice::Inner => Side::Inner,
         SideChoice::Outer => Side::Outer,
+        SideChoice::Both => Side::Both,
     }
 }
 

@@ -181,6 +181,28 @@ fn last_key(segments: &[Segment]) -> String {
         .unwrap_or_default()
 }
 
+/// How to write a table defined by exactly one of its keys (a shape, a region).
+fn exactly_one_hint(path: &str) -> Option<String> {
+    if path.starts_with("shapes.") {
+        Some(
+            "a shape is defined by `spheres = [[x, y, z, radius], ...]` or by \
+             `pellet = { spheres, sphere_diameter, length }` (or volume, or class_volume)"
+                .into(),
+        )
+    } else if ["region", "outside", "inside"]
+        .iter()
+        .any(|k| path.ends_with(&format!(".{k}")))
+    {
+        Some(
+            "a region is `{ cylinder = { base_centre, axis, radius, length } }` or \
+             `{ box = { min, max } }`"
+                .into(),
+        )
+    } else {
+        None
+    }
+}
+
 fn list(names: &[String]) -> String {
     names.join(", ")
 }
@@ -407,9 +429,7 @@ impl<'a> Document<'a> {
                         table_name(&full),
                         if none { "none" } else { "more than one" }
                     ),
-                    full.starts_with("shapes.").then(|| {
-                        "a shape is defined by `spheres = [[x, y, z, radius], ...]`".into()
-                    }),
+                    exactly_one_hint(&full),
                 );
                 Fix::Stop
             } else {

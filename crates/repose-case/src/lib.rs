@@ -44,6 +44,7 @@
 pub mod build;
 pub mod csv;
 pub mod errors;
+pub mod experiment;
 pub mod schema;
 pub mod stl;
 pub mod units;
@@ -56,6 +57,7 @@ use std::path::Path;
 
 pub use build::{Case, OutputSettings, RayleighTime, StatesOutput, VtkOutput};
 pub use errors::{CaseError, CaseErrors, ErrorKind, Location};
+pub use experiment::{Base, FunnelRepose, RestCriterion};
 
 /// Reads, validates and builds the case file at `path`. Relative paths inside it (particle and
 /// mesh files) are read from its folder; the case name is the file's stem.

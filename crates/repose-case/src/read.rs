@@ -10,8 +10,8 @@ use toml::de::DeValue;
 use crate::document::{Document, index, join, table_name};
 use crate::errors::{CaseError, ErrorKind, nearest};
 use crate::schema::{
-    CaseFile, Contact, InteractionSpec, MaterialSpec, OutputSpec, ParticleFileSpec, ParticleSpec,
-    ShapeSpec, Simulation, TOP_LEVEL_KEYS, WallSpec,
+    CaseFile, Contact, ExperimentSpec, FactorySpec, InteractionSpec, MaterialSpec, OutputSpec,
+    ParticleFileSpec, ParticleSpec, ShapeSpec, Simulation, SinkSpec, TOP_LEVEL_KEYS, WallSpec,
 };
 
 /// The parts of a case file that read, with the original index of every array item.
@@ -30,8 +30,14 @@ pub(crate) struct Partial {
     pub particles: Vec<(usize, ParticleSpec)>,
     pub particle_files: Vec<(usize, ParticleFileSpec)>,
     pub walls: Vec<(usize, WallSpec)>,
-    /// Whether some particle, particle file or wall did not read.
+    pub factories: Vec<(usize, FactorySpec)>,
+    pub sinks: Vec<(usize, SinkSpec)>,
+    /// Whether some particle, particle file, wall, factory or sink did not read.
     pub broken_items: bool,
+    /// `[experiment]`, when it is there and read.
+    pub experiment: Option<ExperimentSpec>,
+    /// Whether `[experiment]` is there but did not read.
+    pub broken_experiment: bool,
     pub output: Option<OutputSpec>,
 }
 
@@ -47,6 +53,13 @@ impl Partial {
             particles: self.particles.iter().map(|(_, p)| p.clone()).collect(),
             particle_files: self.particle_files.iter().map(|(_, p)| p.clone()).collect(),
             walls: self.walls.iter().map(|(_, w)| w.clone()).collect(),
+            factories: self.factories.iter().map(|(_, f)| f.clone()).collect(),
+            sinks: self.sinks.iter().map(|(_, s)| s.clone()).collect(),
+            experiment: if self.broken_experiment {
+                return None;
+            } else {
+                self.experiment.clone()
+            },
             output: self.output.clone()?,
         })
     }
@@ -206,6 +219,7 @@ pub(crate) fn read(doc: &Document<'_>, errors: &mut Vec<CaseError>) -> Partial {
             "add a section `[contact]` with `tangential = \"mindlin-no-slip\"` and \
              `rolling = \"constant-torque\"` (or the other choices)",
         ),
+        ("experiment", false, ""),
         ("output", false, ""),
     ] {
         match doc.root().get(key) {
@@ -220,11 +234,16 @@ pub(crate) fn read(doc: &Document<'_>, errors: &mut Vec<CaseError>) -> Partial {
             None => {}
             Some(v) => {
                 if expect_table(doc, v, key, "a section", errors).is_none() {
+                    p.broken_experiment |= key == "experiment";
                     continue;
                 }
                 match key {
                     "simulation" => p.simulation = doc.item(v, key, errors),
                     "contact" => p.contact = doc.item(v, key, errors),
+                    "experiment" => {
+                        p.experiment = doc.item(v, key, errors);
+                        p.broken_experiment = p.experiment.is_none();
+                    }
                     _ => p.output = doc.item(v, key, errors),
                 }
             }
@@ -253,6 +272,8 @@ pub(crate) fn read(doc: &Document<'_>, errors: &mut Vec<CaseError>) -> Partial {
     let mut all = listed(doc, "particles", &mut p.particles, errors);
     all &= listed(doc, "particle_files", &mut p.particle_files, errors);
     all &= listed(doc, "walls", &mut p.walls, errors);
+    all &= listed(doc, "factories", &mut p.factories, errors);
+    all &= listed(doc, "sinks", &mut p.sinks, errors);
     p.broken_items = !all;
     p
 }

@@ -70,7 +70,8 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::units::{
-    Acceleration, AngularVelocity, Density, Length, Pressure, SpecificEnergy, Time, Velocity,
+    Acceleration, AngularVelocity, Density, Length, Pressure, Rate, SpecificEnergy, Time, Velocity,
+    Volume,
 };
 
 /// A whole case file.
@@ -99,13 +100,22 @@ pub struct CaseFile {
     /// `[[walls]]`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub walls: Vec<WallSpec>,
+    /// `[[factories]]`: particles inserted into a region during the run.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub factories: Vec<FactorySpec>,
+    /// `[[sinks]]`: regions where particles are deleted.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sinks: Vec<SinkSpec>,
+    /// `[experiment.NAME]`: an experiment preset that adds its own walls, factory and sink.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub experiment: Option<ExperimentSpec>,
     /// `[output]`.
     #[serde(default)]
     pub output: OutputSpec,
 }
 
 /// The top-level keys of a case file, in the order they are described.
-pub const TOP_LEVEL_KEYS: [&str; 9] = [
+pub const TOP_LEVEL_KEYS: [&str; 12] = [
     "simulation",
     "contact",
     "materials",
@@ -114,6 +124,9 @@ pub const TOP_LEVEL_KEYS: [&str; 9] = [
     "particles",
     "particle_files",
     "walls",
+    "factories",
+    "sinks",
+    "experiment",
     "output",
 ];
 
@@ -249,6 +262,21 @@ pub struct Contact {
     /// F_n ≥ 0 (default false).
     #[serde(default)]
     pub attractive_damping: bool,
+    /// Which mass a component sphere of a multisphere body brings into the contact's effective
+    /// mass m* (default `"body"`, as LIGGGHTS).
+    #[serde(default)]
+    pub contact_mass: ContactMassChoice,
+}
+
+/// `contact.contact_mass`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ContactMassChoice {
+    /// The whole rigid body's mass (LIGGGHTS).
+    #[default]
+    Body,
+    /// The sphere's volume share of the body's mass, `M r_k³ / Σ r³`.
+    SphereShare,
 }
 
 /// `contact.normal`.
@@ -345,14 +373,103 @@ pub struct InteractionSpec {
 }
 
 /// `[shapes.NAME]`: a rigid shape, defined by exactly one of its alternative keys.
-///
-/// Today the one alternative is `spheres`; a generator (pellet chains) will be another key of the
-/// same table.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ShapeSpec {
-    /// `spheres = [[x, y, z, radius], ...]` in any frame the user likes [m].
+    /// `spheres = [[x, y, z, radius], ...]` in any frame the user likes [m]; mass properties of
+    /// the union of the spheres.
     Spheres(Vec<[Length; 4]>),
+    /// `pellet = { spheres, sphere_diameter, length | volume | class_volume, ... }`: a straight
+    /// chain of equal overlapping spheres.
+    Pellet(PelletSpec),
+}
+
+/// Spheres in a pellet chain at most (a guard against typos such as `spheres = 40000`).
+pub const MAX_PELLET_SPHERES: u64 = 1000;
+
+/// Default diameter of the real pellet, for `class_volume` and `mass = "cylinder"` (the paper's
+/// Table 1 mean) [m].
+pub const DEFAULT_PELLET_DIAMETER: f64 = 6.08e-3;
+
+/// `pellet = { ... }`: a chain of `spheres` equal spheres of `sphere_diameter` along a line, its
+/// spacing solved from exactly one of `length`, `volume` or `class_volume`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PelletSpec {
+    /// Number of spheres, 1 to [`MAX_PELLET_SPHERES`] [-].
+    pub spheres: u64,
+    /// Diameter of every sphere, > 0 [m].
+    pub sphere_diameter: Length,
+    /// Length tip to tip, `(n − 1)s + d`, in [d, n d] [m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length: Option<Length>,
+    /// Volume of the union of the spheres, in [V₁, n V₁] with V₁ = πd³/6 [m³].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub volume: Option<Volume>,
+    /// Volume of the real pellet: the chain gets the length of the solid cylinder of diameter
+    /// `pellet_diameter` and this volume [m³].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub class_volume: Option<Volume>,
+    /// Diameter of the real pellet, > 0, used with `class_volume` and `mass = "cylinder"`
+    /// (default 6.08 mm) [m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pellet_diameter: Option<Length>,
+    /// Mass and inertia: `"union"` of the spheres (default with `length` or `volume`) or the
+    /// solid `"cylinder"` of `pellet_diameter` and the chain's length (default with
+    /// `class_volume`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass: Option<PelletMassChoice>,
+}
+
+/// The keys of a pellet that set its spacing.
+pub const PELLET_TARGET_KEYS: [&str; 3] = ["length", "volume", "class_volume"];
+
+impl PelletSpec {
+    /// The target keys this pellet gives.
+    pub fn target_keys(&self) -> Vec<&'static str> {
+        let given = [
+            self.length.is_some(),
+            self.volume.is_some(),
+            self.class_volume.is_some(),
+        ];
+        PELLET_TARGET_KEYS
+            .iter()
+            .zip(given)
+            .filter(|(_, g)| *g)
+            .map(|(k, _)| *k)
+            .collect()
+    }
+
+    /// The mass model, with its default.
+    pub fn mass_model(&self) -> PelletMassChoice {
+        self.mass.unwrap_or(if self.class_volume.is_some() {
+            PelletMassChoice::Cylinder
+        } else {
+            PelletMassChoice::Union
+        })
+    }
+
+    /// Whether `pellet_diameter` is used.
+    pub fn uses_pellet_diameter(&self) -> bool {
+        self.class_volume.is_some() || self.mass_model() == PelletMassChoice::Cylinder
+    }
+
+    /// The pellet diameter, with its default [m].
+    pub fn pellet_diameter_si(&self) -> f64 {
+        self.pellet_diameter
+            .map(|d| d.si())
+            .unwrap_or(DEFAULT_PELLET_DIAMETER)
+    }
+}
+
+/// `pellet.mass`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PelletMassChoice {
+    /// Mass properties of the union of the spheres (what the contact geometry holds).
+    Union,
+    /// Mass properties of the solid cylinder of `pellet_diameter` and the chain's length.
+    Cylinder,
 }
 
 /// `[[particles]]`: one explicit particle.
@@ -480,6 +597,9 @@ pub enum SideChoice {
     Inner,
     /// Outside (an obstacle, a rod).
     Outer,
+    /// Both: a thin shell that particles can touch from either side (a funnel that a pile can
+    /// reach from outside).
+    Both,
 }
 
 /// `cylinder = { base_centre, axis, radius, length, side }`.
@@ -587,4 +707,325 @@ pub struct VtkSpec {
 
 fn default_vtk_folder() -> String {
     "vtk".into()
+}
+
+/// `region = { cylinder = { ... } }` or `region = { box = { ... } }`: a solid region of space.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RegionSpec {
+    /// A solid finite cylinder.
+    Cylinder(RegionCylinderSpec),
+    /// An axis-aligned box.
+    Box(RegionBoxSpec),
+}
+
+/// `cylinder = { base_centre, axis, radius, length }`: a solid cylinder.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionCylinderSpec {
+    /// Centre of the base disc [m].
+    pub base_centre: [Length; 3],
+    /// Axis direction, from the base towards the top; not zero [-].
+    pub axis: [f64; 3],
+    /// Radius, > 0 [m].
+    pub radius: Length,
+    /// Length along the axis, > 0 [m].
+    pub length: Length,
+}
+
+/// `box = { min, max }`: an axis-aligned box.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionBoxSpec {
+    /// Corner with the smallest coordinates [m].
+    pub min: [Length; 3],
+    /// Corner with the largest coordinates, above `min` along x, y and z [m].
+    pub max: [Length; 3],
+}
+
+/// One entry of a factory's `mix`: a shape, its material and its share by number.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MixSpec {
+    /// Name of the shape.
+    pub shape: String,
+    /// Name of the material.
+    pub material: String,
+    /// Share by number, > 0; the fractions are normalised over the mix. Required when the mix
+    /// has more than one entry (default 1 for a single entry) [-].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fraction: Option<f64>,
+}
+
+/// `[[factories]]`: particles inserted into a region, all at once or at a rate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FactorySpec {
+    /// Name, unique among the factories.
+    pub name: String,
+    /// Where the particles go; every component sphere lies wholly inside.
+    pub region: RegionSpec,
+    /// Particles to insert in all, ≥ 1 [-].
+    pub count: u64,
+    /// The shapes and materials made, with their number fractions.
+    pub mix: Vec<MixSpec>,
+    /// Insert at this rate from `start`: particle k is due at `start + k/rate`; not with `at`
+    /// [1/s].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate: Option<Rate>,
+    /// With `rate`: the time the first particle is due, ≥ 0 (default 0) [s].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<Time>,
+    /// Insert every particle at this time, ≥ 0; not with `rate` [s].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub at: Option<Time>,
+    /// Initial velocity of every particle (default 0) [m/s].
+    #[serde(default)]
+    pub velocity: [Velocity; 3],
+    /// Keep new particles clear of the walls too (default true).
+    #[serde(default = "default_true")]
+    pub avoid_walls: bool,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+/// `below = { point, normal }`: the half-space behind a plane.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BelowSpec {
+    /// A point of the plane [m].
+    pub point: [Length; 3],
+    /// Normal towards the side that is kept; not zero (default [0, 0, 1]: bodies below the
+    /// point's height are deleted) [-].
+    #[serde(default = "default_up")]
+    pub normal: [f64; 3],
+}
+
+fn default_up() -> [f64; 3] {
+    [0.0, 0.0, 1.0]
+}
+
+/// `[[sinks]]`: bodies whose centre of mass is in a region (or leaves it, or passes below a
+/// plane) are deleted; exactly one of `below`, `outside`, `inside`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SinkSpec {
+    /// Name, unique among the sinks.
+    pub name: String,
+    /// Delete the bodies behind the plane (below it, for an upward normal).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub below: Option<BelowSpec>,
+    /// Delete the bodies outside the region (the region is kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub outside: Option<RegionSpec>,
+    /// Delete the bodies inside the region.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inside: Option<RegionSpec>,
+}
+
+/// The rule keys of a sink.
+pub const SINK_RULE_KEYS: [&str; 3] = ["below", "outside", "inside"];
+
+impl SinkSpec {
+    /// The rule keys this sink gives.
+    pub fn rule_keys(&self) -> Vec<&'static str> {
+        let given = [
+            self.below.is_some(),
+            self.outside.is_some(),
+            self.inside.is_some(),
+        ];
+        SINK_RULE_KEYS
+            .iter()
+            .zip(given)
+            .filter(|(_, g)| *g)
+            .map(|(k, _)| *k)
+            .collect()
+    }
+}
+
+/// `[experiment.NAME]`: exactly one experiment preset.
+#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentSpec {
+    /// `[experiment.funnel_repose]`: the funnel piling test of the wood-pellet paper.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub funnel_repose: Option<FunnelReposeSpec>,
+}
+
+/// The experiment keys of `[experiment]`.
+pub const EXPERIMENT_KEYS: [&str; 1] = ["funnel_repose"];
+
+/// `funnel_repose.base`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BaseChoice {
+    /// A circular stainless-steel plate ("metallic base").
+    #[default]
+    Plate,
+    /// A stainless-steel container with a low border, in which the pellets first collect and
+    /// form a bed ("pellet base").
+    PelletBed,
+}
+
+/// `funnel_repose.generator = { radius, height, gap }`: the cylinder the pellets are generated in,
+/// above the funnel inlet.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeneratorSpec {
+    /// Radius, > 0 and below the funnel inlet radius (default 90 mm, the paper's) [m].
+    #[serde(default = "default_generator_radius")]
+    pub radius: Length,
+    /// Height, > 0 (default 20 mm, the paper's) [m].
+    #[serde(default = "default_generator_height")]
+    pub height: Length,
+    /// Gap between the funnel inlet and the cylinder's bottom, ≥ 0 (default 10 mm) [m].
+    #[serde(default = "default_generator_gap")]
+    pub gap: Length,
+}
+
+impl Default for GeneratorSpec {
+    fn default() -> Self {
+        Self {
+            radius: default_generator_radius(),
+            height: default_generator_height(),
+            gap: default_generator_gap(),
+        }
+    }
+}
+
+fn default_generator_radius() -> Length {
+    Length::new(0.090)
+}
+fn default_generator_height() -> Length {
+    Length::new(0.020)
+}
+fn default_generator_gap() -> Length {
+    Length::new(0.010)
+}
+
+/// `funnel_repose.rest = { kinetic_energy_per_mass, max_speed, check_every }`: when the
+/// particles count as at rest (before the gate opens, and before the pile is measured).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RestSpec {
+    /// The particles' mean kinetic energy per unit mass (total kinetic energy over total mass)
+    /// is below this, > 0 (default 1e-4 J/kg) [J/kg].
+    #[serde(default = "default_rest_energy")]
+    pub kinetic_energy_per_mass: SpecificEnergy,
+    /// And no particle's centre of mass moves faster than this, > 0 (default 0.05 m/s) [m/s].
+    #[serde(default = "default_rest_speed")]
+    pub max_speed: Velocity,
+    /// Interval between checks, > 0 (default 10 ms) [s].
+    #[serde(default = "default_rest_every")]
+    pub check_every: Time,
+}
+
+impl Default for RestSpec {
+    fn default() -> Self {
+        Self {
+            kinetic_energy_per_mass: default_rest_energy(),
+            max_speed: default_rest_speed(),
+            check_every: default_rest_every(),
+        }
+    }
+}
+
+fn default_rest_speed() -> Velocity {
+    Velocity::new(0.05)
+}
+fn default_rest_every() -> Time {
+    Time::new(0.01)
+}
+
+/// `[experiment.funnel_repose]`: the funnel piling test (paper §2.2, §2.3.2). z = 0 is the base
+/// surface; the funnel's axis is the z axis.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FunnelReposeSpec {
+    /// Height of the funnel outlet above the base surface, > 0 (required; the paper uses 60 to
+    /// 150 mm) [m].
+    pub drop_height: Length,
+    /// `"plate"` (default) or `"pellet-bed"`.
+    #[serde(default)]
+    pub base: BaseChoice,
+    /// Radius of the plate (or of the container's floor), > 0 (default 102 mm) [m].
+    #[serde(default = "default_plate_radius")]
+    pub plate_radius: Length,
+    /// Height of the container's border, > 0; only with `base = "pellet-bed"` (default 10 mm)
+    /// [m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub border_height: Option<Length>,
+    /// Funnel inlet diameter, > the outlet diameter (default 210 mm) [m].
+    #[serde(default = "default_inlet_diameter")]
+    pub funnel_inlet_diameter: Length,
+    /// Funnel outlet diameter, > 0 (default 60 mm) [m].
+    #[serde(default = "default_outlet_diameter")]
+    pub funnel_outlet_diameter: Length,
+    /// Height of the funnel's cone, > 0 (default 130 mm, an assumption: the paper does not give
+    /// it) [m].
+    #[serde(default = "default_funnel_height")]
+    pub funnel_height: Length,
+    /// Length of a straight outlet tube below the cone, ≥ 0 (default 0: none) [m].
+    #[serde(default)]
+    pub outlet_tube_length: Length,
+    /// The generator cylinder above the inlet.
+    #[serde(default)]
+    pub generator: GeneratorSpec,
+    /// Pellets to generate, ≥ 1 (default 2000) [-].
+    #[serde(default = "default_funnel_count")]
+    pub count: u64,
+    /// Pellets generated per second, > 0 (default 4000) [1/s].
+    #[serde(default = "default_funnel_rate")]
+    pub rate: Rate,
+    /// The pellets: shapes, materials and number fractions, as a factory's `mix` (required).
+    pub mix: Vec<MixSpec>,
+    /// Name of the material of the walls (stainless steel; required).
+    pub wall_material: String,
+    /// When the particles count as at rest.
+    #[serde(default)]
+    pub rest: RestSpec,
+    /// Longest time for the funnel to fill and its content to come to rest, > 0 (default 3 s)
+    /// [s].
+    #[serde(default = "default_fill_limit")]
+    pub fill_time_limit: Time,
+    /// Longest time for the funnel to empty once the gate is open, > 0 (default 4 s) [s].
+    #[serde(default = "default_discharge_limit")]
+    pub discharge_time_limit: Time,
+    /// Longest time for the pile to come to rest once the funnel is empty, > 0 (default 3 s)
+    /// [s].
+    #[serde(default = "default_settle_limit")]
+    pub settle_time_limit: Time,
+}
+
+/// Default height of the pellet-bed container's border (paper §2.2) [m].
+pub const DEFAULT_BORDER_HEIGHT: f64 = 0.010;
+
+fn default_plate_radius() -> Length {
+    Length::new(0.102)
+}
+fn default_inlet_diameter() -> Length {
+    Length::new(0.210)
+}
+fn default_outlet_diameter() -> Length {
+    Length::new(0.060)
+}
+fn default_funnel_height() -> Length {
+    Length::new(0.130)
+}
+fn default_funnel_count() -> u64 {
+    2000
+}
+fn default_funnel_rate() -> Rate {
+    Rate::new(4000.0)
+}
+fn default_fill_limit() -> Time {
+    Time::new(3.0)
+}
+fn default_discharge_limit() -> Time {
+    Time::new(4.0)
+}
+fn default_settle_limit() -> Time {
+    Time::new(3.0)
 }

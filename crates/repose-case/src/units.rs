@@ -70,8 +70,10 @@ impl Dimension {
     pub const FORCE: Self = Self::new(1, 1, -2, 0);
     /// Energy [J].
     pub const ENERGY: Self = Self::new(1, 2, -2, 0);
-    /// Frequency [1/s].
+    /// Frequency, or a rate of events [1/s].
     pub const FREQUENCY: Self = Self::new(0, 0, -1, 0);
+    /// Volume [m³].
+    pub const VOLUME: Self = Self::new(0, 3, 0, 0);
 
     fn times(self, other: Self, power: i8) -> Option<Self> {
         Some(Self {
@@ -84,7 +86,7 @@ impl Dimension {
 
     /// The plain name of the dimension where it has one ("length", "pressure").
     pub fn name(self) -> Option<&'static str> {
-        const NAMES: [(Dimension, &str); 14] = [
+        const NAMES: [(Dimension, &str); 15] = [
             (Dimension::NONE, "plain number"),
             (Dimension::LENGTH, "length"),
             (Dimension::TIME, "time"),
@@ -98,7 +100,8 @@ impl Dimension {
             (Dimension::SPECIFIC_ENERGY, "energy per mass"),
             (Dimension::FORCE, "force"),
             (Dimension::ENERGY, "energy"),
-            (Dimension::FREQUENCY, "frequency"),
+            (Dimension::FREQUENCY, "rate (per second)"),
+            (Dimension::VOLUME, "volume"),
         ];
         NAMES.iter().find(|(d, _)| *d == self).map(|(_, n)| *n)
     }
@@ -341,6 +344,11 @@ pub fn parse_unit(unit: &str, text: &str) -> Result<(f64, Dimension), UnitError>
     if tokens.is_empty() {
         return Err(malformed("expected a unit symbol"));
     }
+    // A leading `/` divides the number: `"2000 /s"` is `"2000 1/s"`.
+    if tokens.first() == Some(&Token::Divide) {
+        divide = true;
+        k = 1;
+    }
     loop {
         // A factor: a symbol, or the number 1 (as in `1/s`).
         let (f, d) = match tokens.get(k) {
@@ -478,6 +486,10 @@ pub mod kind {
         AngularVelocity = ANGULAR_VELOCITY, "10 rad/s", "rad/s";
         /// Energy per unit mass [J/kg].
         SpecificEnergy = SPECIFIC_ENERGY, "1e-4 J/kg", "J/kg";
+        /// Volume [m³].
+        Volume = VOLUME, "450 mm^3", "m^3";
+        /// A rate of events, such as particles per second [1/s].
+        Rate = FREQUENCY, "2000 /s", "1/s";
     }
 }
 
@@ -508,6 +520,10 @@ pub type Acceleration = Quantity<kind::Acceleration>;
 pub type AngularVelocity = Quantity<kind::AngularVelocity>;
 /// An energy per unit mass [J/kg].
 pub type SpecificEnergy = Quantity<kind::SpecificEnergy>;
+/// A volume [m³].
+pub type Volume = Quantity<kind::Volume>;
+/// A rate of events, such as particles per second [1/s].
+pub type Rate = Quantity<kind::Rate>;
 
 impl<K: Kind> Quantity<K> {
     /// A quantity from its SI value.
@@ -655,6 +671,15 @@ mod tests {
         ));
         assert!(close(SpecificEnergy::parse("1 m^2/s^2").unwrap().si(), 1.0));
         assert!(close(Velocity::parse("3.6 km/h").unwrap().si(), 1.0));
+        assert!(close(Volume::parse("450 mm^3").unwrap().si(), 450e-9));
+        assert!(close(Volume::parse("0.5 cm³").unwrap().si(), 0.5e-6));
+        assert!(close(Rate::parse("2000 /s").unwrap().si(), 2000.0));
+        assert!(close(Rate::parse("2000/s").unwrap().si(), 2000.0));
+        assert!(close(Rate::parse("2000 1/s").unwrap().si(), 2000.0));
+        assert!(close(Rate::parse("60 /min").unwrap().si(), 1.0));
+        assert!(close(Rate::parse("4 kHz").unwrap().si(), 4000.0));
+        assert!(Rate::parse("2000 /").is_err());
+        assert!(Rate::parse("2000 //s").is_err());
         assert!(close(Pressure::parse("1 kg/m/s^2").unwrap().si(), 1.0));
         assert!(close(Pressure::parse("1 N*m^-2").unwrap().si(), 1.0));
     }

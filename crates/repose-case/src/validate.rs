@@ -6,7 +6,11 @@ use std::collections::{BTreeMap, BTreeSet};
 use crate::document::{Document, index, join};
 use crate::errors::{CaseError, ErrorKind, nearest};
 use crate::read::Partial;
-use crate::schema::{RollingChoice, ShapeSpec, TangentialChoice, TimeStep, WALL_GEOMETRY_KEYS};
+use crate::schema::{
+    BaseChoice, FunnelReposeSpec, MAX_PELLET_SPHERES, MixSpec, PELLET_TARGET_KEYS, PelletSpec,
+    RegionSpec, RollingChoice, SINK_RULE_KEYS, ShapeSpec, TangentialChoice, TimeStep,
+    WALL_GEOMETRY_KEYS,
+};
 
 /// Problems and warnings found so far.
 pub(crate) struct Problems<'d, 'a> {
@@ -273,7 +277,13 @@ pub(crate) fn check_ranges(p: &Partial, out: &mut Problems<'_, '_>) {
         );
     }
     for (name, shape) in &p.shapes {
-        let ShapeSpec::Spheres(spheres) = shape;
+        let spheres = match shape {
+            ShapeSpec::Spheres(spheres) => spheres,
+            ShapeSpec::Pellet(pellet) => {
+                check_pellet(name, pellet, out);
+                continue;
+            }
+        };
         let key = join(&join("shapes", name), "spheres");
         if spheres.is_empty() {
             out.error(
@@ -313,6 +323,27 @@ pub(crate) fn check_ranges(p: &Partial, out: &mut Problems<'_, '_>) {
     for (i, w) in &p.walls {
         check_wall(*i, w, out);
     }
+    for (i, f) in &p.factories {
+        check_factory(*i, f, out);
+    }
+    for (i, sink) in &p.sinks {
+        check_sink(*i, sink, out);
+    }
+    if let Some(e) = &p.experiment {
+        match &e.funnel_repose {
+            Some(f) => check_funnel(f, p, out),
+            None => out.error(
+                ErrorKind::MissingKey,
+                "experiment",
+                "[experiment] names no experiment",
+                Some(
+                    "add a section [experiment.funnel_repose] with at least drop_height, mix \
+                     and wall_material, or take [experiment] out"
+                        .to_string(),
+                ),
+            ),
+        }
+    }
     if let Some(o) = &p.output {
         if let Some(s) = &o.states {
             out.range(
@@ -348,6 +379,470 @@ pub(crate) fn check_ranges(p: &Partial, out: &mut Problems<'_, '_>) {
                 );
             }
         }
+    }
+}
+
+fn check_pellet(name: &str, pellet: &PelletSpec, out: &mut Problems<'_, '_>) {
+    let key = join(&join("shapes", name), "pellet");
+    if !(1..=MAX_PELLET_SPHERES).contains(&pellet.spheres) {
+        out.error(
+            ErrorKind::OutOfRange,
+            join(&key, "spheres"),
+            format!(
+                "spheres = {} is out of range: a pellet chain has 1 to {MAX_PELLET_SPHERES} spheres",
+                pellet.spheres
+            ),
+            Some("the paper's pellets have 2 to 8 spheres".to_string()),
+        );
+    }
+    out.range(
+        positive(pellet.sphere_diameter.si()),
+        join(&key, "sphere_diameter"),
+        pellet.sphere_diameter.si(),
+        "> 0 (m)",
+        Some("the paper's spheres are 6 mm"),
+    );
+    let targets = pellet.target_keys();
+    match targets.len() {
+        0 => out.error(
+            ErrorKind::Shape,
+            key.clone(),
+            format!("pellet `{name}` has no length, volume or class_volume to set its spacing"),
+            Some(
+                "give exactly one of: length (tip to tip), volume (of the union of the spheres), \
+                 class_volume (of the real pellet: the chain gets the length of a cylinder of \
+                 pellet_diameter and that volume)"
+                    .to_string(),
+            ),
+        ),
+        1 => {}
+        _ => out.error(
+            ErrorKind::Shape,
+            join(&key, targets[1]),
+            format!(
+                "pellet `{name}` has {}, but the spacing of its spheres is set by exactly one of {}",
+                targets.join(" and "),
+                PELLET_TARGET_KEYS.join(", ")
+            ),
+            Some(format!("keep one of {}", targets.join(" and "))),
+        ),
+    }
+    for (k, v) in [
+        ("length", pellet.length.map(|x| x.si())),
+        ("volume", pellet.volume.map(|x| x.si())),
+        ("class_volume", pellet.class_volume.map(|x| x.si())),
+        ("pellet_diameter", pellet.pellet_diameter.map(|x| x.si())),
+    ] {
+        if let Some(v) = v {
+            let unit = if k.ends_with("volume") { "m^3" } else { "m" };
+            out.range(
+                positive(v),
+                join(&key, k),
+                v,
+                &format!("> 0 ({unit})"),
+                None,
+            );
+        }
+    }
+    if pellet.pellet_diameter.is_some() && !pellet.uses_pellet_diameter() {
+        out.warn(
+            join(&key, "pellet_diameter"),
+            "pellet_diameter is used only with class_volume or mass = \"cylinder\"; it is ignored here",
+            None,
+        );
+    }
+}
+
+/// Checks a region's sizes and directions.
+fn check_region(key: &str, r: &RegionSpec, out: &mut Problems<'_, '_>) {
+    match r {
+        RegionSpec::Cylinder(c) => {
+            let k = join(key, "cylinder");
+            out.direction(c.axis, join(&k, "axis"));
+            out.range(
+                positive(c.radius.si()),
+                join(&k, "radius"),
+                c.radius.si(),
+                "> 0 (m)",
+                None,
+            );
+            out.range(
+                positive(c.length.si()),
+                join(&k, "length"),
+                c.length.si(),
+                "> 0 (m)",
+                None,
+            );
+        }
+        RegionSpec::Box(b) => {
+            let k = join(key, "box");
+            let axes = ["x", "y", "z"];
+            let flat: Vec<&str> = (0..3)
+                .filter(|&a| b.max[a].si() <= b.min[a].si()) // values are finite
+                .map(|a| axes[a])
+                .collect();
+            if !flat.is_empty() {
+                out.error(
+                    ErrorKind::OutOfRange,
+                    join(&k, "max"),
+                    format!(
+                        "the box's max corner is not above its min corner along {}",
+                        flat.join(", ")
+                    ),
+                    Some("max must exceed min along x, y and z".to_string()),
+                );
+            }
+        }
+    }
+}
+
+/// Checks a mix of shapes: at least one entry, fractions > 0, given for every entry of a mix of
+/// several.
+fn check_mix(key: &str, mix: &[MixSpec], out: &mut Problems<'_, '_>) {
+    let key = join(key, "mix");
+    if mix.is_empty() {
+        out.error(
+            ErrorKind::OutOfRange,
+            key.clone(),
+            "the mix is empty, so there is nothing to insert",
+            Some("mix = [{ shape = \"...\", material = \"...\" }]".to_string()),
+        );
+        return;
+    }
+    let mut total = 0.0;
+    let mut all = true;
+    for (k, m) in mix.iter().enumerate() {
+        let at = index(&key, k);
+        match m.fraction {
+            Some(f) => {
+                out.range(
+                    positive(f),
+                    join(&at, "fraction"),
+                    f,
+                    "> 0",
+                    Some("the fractions are shares by number, normalised over the mix; leave out a shape that is not wanted"),
+                );
+                total += f;
+            }
+            None if mix.len() > 1 => {
+                all = false;
+                out.error(
+                    ErrorKind::MissingKey,
+                    join(&at, "fraction"),
+                    format!(
+                        "missing key `fraction` in {at}: a mix of {} shapes needs a fraction for each",
+                        mix.len()
+                    ),
+                    Some("fraction = 0.25 (shares by number; they are normalised)".to_string()),
+                );
+            }
+            None => total += 1.0,
+        }
+    }
+    let usual = |t: f64| (t - 1.0).abs() <= 1e-3 || (t - 100.0).abs() <= 1e-1;
+    if all && total.is_finite() && total > 0.0 && mix.len() > 1 && !usual(total) {
+        out.warn(
+            key,
+            format!(
+                "the fractions sum to {}; they are normalised to 1",
+                num(total)
+            ),
+            Some("check for a typo if they were meant to sum to 1".to_string()),
+        );
+    }
+}
+
+fn check_factory(i: usize, f: &crate::schema::FactorySpec, out: &mut Problems<'_, '_>) {
+    let key = index("factories", i);
+    if f.name.trim().is_empty() {
+        out.error(
+            ErrorKind::OutOfRange,
+            join(&key, "name"),
+            "the factory's name is empty",
+            None,
+        );
+    }
+    check_region(&join(&key, "region"), &f.region, out);
+    if f.count == 0 {
+        out.error(
+            ErrorKind::OutOfRange,
+            join(&key, "count"),
+            "count = 0 is out of range: a factory inserts at least 1 particle",
+            Some("take the factory out if it is not wanted".to_string()),
+        );
+    }
+    check_mix(&key, &f.mix, out);
+    match (&f.rate, &f.at) {
+        (None, None) => out.error(
+            ErrorKind::MissingKey,
+            key.clone(),
+            format!("factory `{}` has neither rate nor at", f.name),
+            Some(
+                "give rate = \"2000 /s\" (particles per second, optionally with start) or \
+                 at = 0.0 (all at once, at that time)"
+                    .to_string(),
+            ),
+        ),
+        (Some(_), Some(_)) => out.error(
+            ErrorKind::OutOfRange,
+            join(&key, "at"),
+            format!(
+                "factory `{}` has both rate and at, but it inserts one way",
+                f.name
+            ),
+            Some("keep one of the two".to_string()),
+        ),
+        _ => {}
+    }
+    if let Some(r) = f.rate {
+        out.range(
+            positive(r.si()),
+            join(&key, "rate"),
+            r.si(),
+            "> 0 (particles per second)",
+            None,
+        );
+    }
+    if let Some(t) = f.at {
+        out.range(
+            non_negative(t.si()),
+            join(&key, "at"),
+            t.si(),
+            ">= 0 (s)",
+            None,
+        );
+    }
+    if let Some(t) = f.start {
+        out.range(
+            non_negative(t.si()),
+            join(&key, "start"),
+            t.si(),
+            ">= 0 (s)",
+            None,
+        );
+        if f.rate.is_none() {
+            out.error(
+                ErrorKind::OutOfRange,
+                join(&key, "start"),
+                format!(
+                    "factory `{}` has start, which goes with rate; with at, the time is at",
+                    f.name
+                ),
+                Some("take start out, or insert at a rate".to_string()),
+            );
+        }
+    }
+}
+
+fn check_sink(i: usize, sink: &crate::schema::SinkSpec, out: &mut Problems<'_, '_>) {
+    let key = index("sinks", i);
+    if sink.name.trim().is_empty() {
+        out.error(
+            ErrorKind::OutOfRange,
+            join(&key, "name"),
+            "the sink's name is empty",
+            None,
+        );
+    }
+    let given = sink.rule_keys();
+    match given.len() {
+        0 => out.error(
+            ErrorKind::MissingKey,
+            key.clone(),
+            format!("sink `{}` has no rule", sink.name),
+            Some(format!(
+                "give exactly one of: {} (e.g. below = {{ point = [0, 0, -0.05] }} deletes the \
+                 particles whose centre is below z = -0.05 m)",
+                SINK_RULE_KEYS.join(", ")
+            )),
+        ),
+        1 => {}
+        _ => out.error(
+            ErrorKind::OutOfRange,
+            join(&key, given[1]),
+            format!(
+                "sink `{}` has {} rules ({}), but a sink has exactly one",
+                sink.name,
+                given.len(),
+                given.join(" and ")
+            ),
+            Some("keep one, and make the others sinks of their own".to_string()),
+        ),
+    }
+    if let Some(b) = &sink.below {
+        out.direction(b.normal, join(&join(&key, "below"), "normal"));
+    }
+    if let Some(r) = &sink.outside {
+        check_region(&join(&key, "outside"), r, out);
+    }
+    if let Some(r) = &sink.inside {
+        check_region(&join(&key, "inside"), r, out);
+    }
+}
+
+fn check_funnel(f: &FunnelReposeSpec, p: &Partial, out: &mut Problems<'_, '_>) {
+    let key = "experiment.funnel_repose";
+    let k = |name: &str| join(key, name);
+    let length = |out: &mut Problems<'_, '_>, name: &str, v: f64, hint: Option<&str>| {
+        out.range(positive(v), k(name), v, "> 0 (m)", hint);
+    };
+    length(
+        out,
+        "drop_height",
+        f.drop_height.si(),
+        Some("the height of the funnel outlet above the base; the paper uses 60 to 150 mm"),
+    );
+    length(out, "plate_radius", f.plate_radius.si(), None);
+    if let Some(b) = f.border_height {
+        length(out, "border_height", b.si(), None);
+        if f.base == BaseChoice::Plate {
+            out.warn(
+                k("border_height"),
+                "border_height is used only with base = \"pellet-bed\"; it is ignored here",
+                None,
+            );
+        }
+    }
+    let (inlet, outlet) = (f.funnel_inlet_diameter.si(), f.funnel_outlet_diameter.si());
+    length(out, "funnel_inlet_diameter", inlet, None);
+    length(out, "funnel_outlet_diameter", outlet, None);
+    if positive(inlet) && positive(outlet) && outlet >= inlet {
+        out.error(
+            ErrorKind::OutOfRange,
+            k("funnel_outlet_diameter"),
+            format!(
+                "funnel_outlet_diameter = {} m is not below funnel_inlet_diameter = {} m: the \
+                 funnel narrows from its inlet down to its outlet",
+                exact(outlet),
+                exact(inlet)
+            ),
+            Some("the paper's funnel has a 210 mm inlet and a 60 mm outlet".to_string()),
+        );
+    }
+    length(
+        out,
+        "funnel_height",
+        f.funnel_height.si(),
+        Some(
+            "the height of the cone; the default 130 mm puts the wall about 30° from the vertical",
+        ),
+    );
+    out.range(
+        non_negative(f.outlet_tube_length.si()),
+        k("outlet_tube_length"),
+        f.outlet_tube_length.si(),
+        ">= 0 (m)",
+        Some("0 for no tube"),
+    );
+    let g = &f.generator;
+    let gk = k("generator");
+    out.range(
+        positive(g.radius.si()),
+        join(&gk, "radius"),
+        g.radius.si(),
+        "> 0 (m)",
+        None,
+    );
+    out.range(
+        positive(g.height.si()),
+        join(&gk, "height"),
+        g.height.si(),
+        "> 0 (m)",
+        None,
+    );
+    out.range(
+        non_negative(g.gap.si()),
+        join(&gk, "gap"),
+        g.gap.si(),
+        ">= 0 (m)",
+        None,
+    );
+    if positive(inlet) && positive(g.radius.si()) && g.radius.si() >= 0.5 * inlet {
+        out.error(
+            ErrorKind::OutOfRange,
+            join(&gk, "radius"),
+            format!(
+                "the generator cylinder (radius {} m) is as wide as the funnel inlet (radius {} m) \
+                 or wider: pellets would be made over the funnel's rim or beside it",
+                exact(g.radius.si()),
+                num(0.5 * inlet)
+            ),
+            Some(
+                "make it narrower than the inlet radius; the paper's is 90 mm under a 105 mm inlet radius"
+                    .to_string(),
+            ),
+        );
+    }
+    if f.count == 0 {
+        out.error(
+            ErrorKind::OutOfRange,
+            k("count"),
+            "count = 0 is out of range: the test needs at least 1 pellet",
+            Some("the paper uses 1000 to 2500".to_string()),
+        );
+    }
+    out.range(
+        positive(f.rate.si()),
+        k("rate"),
+        f.rate.si(),
+        "> 0 (pellets per second)",
+        None,
+    );
+    check_mix(key, &f.mix, out);
+    if f.wall_material.trim().is_empty() {
+        out.error(
+            ErrorKind::OutOfRange,
+            k("wall_material"),
+            "the wall material's name is empty",
+            None,
+        );
+    }
+    let rk = k("rest");
+    out.range(
+        positive(f.rest.kinetic_energy_per_mass.si()),
+        join(&rk, "kinetic_energy_per_mass"),
+        f.rest.kinetic_energy_per_mass.si(),
+        "> 0 (J/kg)",
+        None,
+    );
+    out.range(
+        positive(f.rest.max_speed.si()),
+        join(&rk, "max_speed"),
+        f.rest.max_speed.si(),
+        "> 0 (m/s)",
+        None,
+    );
+    out.range(
+        positive(f.rest.check_every.si()),
+        join(&rk, "check_every"),
+        f.rest.check_every.si(),
+        "> 0 (s)",
+        None,
+    );
+    let limits = [
+        ("fill_time_limit", f.fill_time_limit.si()),
+        ("discharge_time_limit", f.discharge_time_limit.si()),
+        ("settle_time_limit", f.settle_time_limit.si()),
+    ];
+    for (name, v) in limits {
+        out.range(positive(v), k(name), v, "> 0 (s)", None);
+    }
+    let total: f64 = limits.iter().map(|l| l.1).sum();
+    if let Some(s) = &p.simulation
+        && positive(s.duration.si())
+        && total > s.duration.si()
+    {
+        out.warn(
+            "simulation.duration",
+            format!(
+                "duration = {} s is shorter than the funnel_repose phases may take \
+                 (fill_time_limit + discharge_time_limit + settle_time_limit = {} s); the run \
+                 stops at duration",
+                exact(s.duration.si()),
+                num(total)
+            ),
+            None,
+        );
     }
 }
 
@@ -594,6 +1089,72 @@ pub(crate) fn check_references(p: &Partial, out: &mut Problems<'_, '_>) {
             particle_materials.insert(f.material.clone());
         }
     }
+    let mut factory_names: BTreeMap<&str, usize> = BTreeMap::new();
+    for (i, f) in &p.factories {
+        let key = index("factories", *i);
+        if let Some(first) = factory_names.insert(&f.name, *i) {
+            out.error(
+                ErrorKind::DuplicateName,
+                join(&key, "name"),
+                format!(
+                    "factories[{first}] and factories[{i}] are both named `{}`",
+                    f.name
+                ),
+                Some("give every factory a name of its own".to_string()),
+            );
+        }
+        mix_references(
+            out,
+            &key,
+            &f.mix,
+            &shapes,
+            &materials,
+            p,
+            &mut particle_materials,
+        );
+    }
+    let mut sink_names: BTreeMap<&str, usize> = BTreeMap::new();
+    for (i, sink) in &p.sinks {
+        if let Some(first) = sink_names.insert(&sink.name, *i) {
+            out.error(
+                ErrorKind::DuplicateName,
+                join(&index("sinks", *i), "name"),
+                format!(
+                    "sinks[{first}] and sinks[{i}] are both named `{}`",
+                    sink.name
+                ),
+                Some("give every sink a name of its own".to_string()),
+            );
+        }
+    }
+    // The walls an experiment adds, by name.
+    let mut experiment_walls: Vec<&str> = Vec::new();
+    if let Some(f) = p.experiment.as_ref().and_then(|e| e.funnel_repose.as_ref()) {
+        let key = "experiment.funnel_repose";
+        mix_references(
+            out,
+            key,
+            &f.mix,
+            &shapes,
+            &materials,
+            p,
+            &mut particle_materials,
+        );
+        if reference(
+            out,
+            join(key, "wall_material"),
+            &f.wall_material,
+            "material",
+            "materials",
+            &materials,
+            &p.broken_materials,
+        ) {
+            wall_materials
+                .entry(f.wall_material.clone())
+                .or_insert_with(|| "funnel".to_string());
+        }
+        experiment_walls = crate::experiment::funnel_wall_names(f);
+    }
     let mut wall_names: BTreeMap<&str, usize> = BTreeMap::new();
     for (i, w) in &p.walls {
         let key = index("walls", *i);
@@ -611,6 +1172,20 @@ pub(crate) fn check_references(p: &Partial, out: &mut Problems<'_, '_>) {
                 join(&key, "name"),
                 "the wall's name is empty",
                 None,
+            );
+        }
+        if experiment_walls.contains(&w.name.as_str()) {
+            out.error(
+                ErrorKind::DuplicateName,
+                join(&key, "name"),
+                format!(
+                    "the funnel_repose experiment makes a wall named `{}` too",
+                    w.name
+                ),
+                Some(format!(
+                    "rename this wall; the experiment's walls are: {}",
+                    experiment_walls.join(", ")
+                )),
             );
         }
         if reference(
@@ -701,6 +1276,41 @@ pub(crate) fn check_references(p: &Partial, out: &mut Problems<'_, '_>) {
                 pair.0, pair.1
             )),
         );
+    }
+}
+
+/// Checks the shapes and materials of a mix; notes the materials that exist.
+fn mix_references(
+    out: &mut Problems<'_, '_>,
+    key: &str,
+    mix: &[MixSpec],
+    shapes: &BTreeSet<&str>,
+    materials: &BTreeSet<&str>,
+    p: &Partial,
+    particle_materials: &mut BTreeSet<String>,
+) {
+    for (k, m) in mix.iter().enumerate() {
+        let at = index(&join(key, "mix"), k);
+        reference(
+            out,
+            join(&at, "shape"),
+            &m.shape,
+            "shape",
+            "shapes",
+            shapes,
+            &p.broken_shapes,
+        );
+        if reference(
+            out,
+            join(&at, "material"),
+            &m.material,
+            "material",
+            "materials",
+            materials,
+            &p.broken_materials,
+        ) {
+            particle_materials.insert(m.material.clone());
+        }
     }
 }
 

@@ -525,3 +525,404 @@ fn the_particle_file_case_runs() {
             .all(|p| p.z > 0.0 && p.truncate().length() < 0.06)
     );
 }
+
+fn shape_index(case: &Case, name: &str) -> usize {
+    case.world
+        .shapes
+        .iter()
+        .position(|s| s.name == name)
+        .unwrap_or_else(|| panic!("no shape {name}"))
+}
+
+/// The body of the explicit particle whose shape is `name` (one each in pellets.toml).
+fn body_of(case: &Case, name: &str) -> usize {
+    let s = shape_index(case, name) as u32;
+    case.world
+        .bodies
+        .shape
+        .iter()
+        .position(|&b| b == s)
+        .unwrap()
+}
+
+/// Pellet chains: the spacing solved from the length or the volume, and the mass models. A
+/// class-volume chain with `mass = "cylinder"` (its default) has the mass ρ × class volume and
+/// the inertia of the solid 6.08 mm cylinder of the chain's length.
+#[test]
+fn pellet_shapes_solve_their_spacing_and_take_their_mass_model() {
+    use repose_dem::body::{PaperClass, PelletChain, solid_cylinder};
+    use repose_dem::world::ContactMass;
+    let case = good("pellets.toml");
+    let w = &case.world;
+    let rho = 1227.0;
+    assert_eq!(w.contact_mass, ContactMass::SphereShare);
+
+    // By length: 4 spheres of 6 mm, 15.5 mm tip to tip, so (15.5 − 6)/3 mm apart.
+    let s = &w.shapes[shape_index(&case, "by_length")];
+    assert_eq!(s.spheres.len(), 4);
+    // Centres on a line through the centre of mass, at ±s/2 and ±3s/2, s = 9.5/3 mm.
+    let spacing = 0.0095 / 3.0;
+    let mut xs: Vec<f64> = s.spheres.iter().map(|(c, _)| c.length()).collect();
+    xs.sort_by(f64::total_cmp);
+    for (x, k) in xs.iter().zip([0.5, 0.5, 1.5, 1.5]) {
+        assert!(close(*x, k * spacing, 1e-9), "{xs:?}");
+    }
+    let far = s.bounding_radius();
+    assert!(close(2.0 * far, 0.0155, 1e-9), "{far}");
+    let chain = PelletChain::with_length(4, 6e-3, 15.5e-3).unwrap();
+    assert!(close(s.volume, chain.volume().unwrap(), 1e-12));
+
+    // By volume: the union holds 450 mm³, and the body's mass is ρ × 450 mm³.
+    let b = body_of(&case, "by_volume");
+    assert!(close(w.bodies.mass[b], rho * 450e-9, 1e-9));
+    // The same chain with the cylinder's mass: ρ π (3.04 mm)² L.
+    let b = body_of(&case, "by_volume_cylinder");
+    let chain = PelletChain::with_volume(4, 6e-3, 450e-9).unwrap();
+    let cyl = solid_cylinder(6.08e-3, chain.length()).unwrap();
+    assert!(close(w.bodies.mass[b], rho * cyl.volume, 1e-12));
+
+    // Class volume, cylinder by default: mass = ρ × class volume exactly.
+    let b = body_of(&case, "class_cylinder");
+    assert!(close(w.bodies.mass[b], rho * 250e-9, 1e-12));
+    let class = PaperClass::length_matched(2, 6e-3, 6.08e-3, 250e-9).unwrap();
+    let moments = class.cylinder.principal_frame().moments * rho;
+    assert!(
+        (w.bodies.inertia[b] - moments).length() <= 1e-9 * moments.length(),
+        "{} vs {moments}",
+        w.bodies.inertia[b]
+    );
+    // The axial moment is the smallest: ρ V a²/2.
+    assert!(close(
+        w.bodies.inertia[b].min_element(),
+        rho * 250e-9 * 3.04e-3 * 3.04e-3 / 2.0,
+        1e-9
+    ));
+    // The same chain with the union's mass holds less: 73 % of the class volume.
+    let b = body_of(&case, "class_union");
+    assert!(close(w.bodies.mass[b], rho * class.union.volume, 1e-12));
+    assert!(w.bodies.mass[b] < 0.8 * rho * 250e-9);
+    // Sphere-share contact mass: each of the two equal spheres brings half the body's mass.
+    let first = w.bodies.first_sphere[b] as usize;
+    assert!(close(
+        w.spheres.contact_mass[first],
+        0.5 * w.bodies.mass[b],
+        1e-12
+    ));
+
+    // A single sphere.
+    assert_eq!(w.shapes[shape_index(&case, "one")].spheres.len(), 1);
+
+    // The resolved case fills in the mass models and the pellet diameter where it is used.
+    let t = &case.resolved_toml;
+    assert!(t.contains("contact_mass = \"sphere-share\""), "{t}");
+    assert!(t.contains("mass = \"cylinder\""), "{t}");
+    assert!(t.contains("mass = \"union\""), "{t}");
+    assert!(
+        t.contains("# shape `by_length`: 4 sphere(s) of 0.006 m"),
+        "{t}"
+    );
+}
+
+/// Factories become engine factories (checked and planned against the world), sinks engine sinks;
+/// the time step comes from the shapes the factories insert, the case having no particles.
+#[test]
+fn factories_and_sinks_are_built() {
+    use repose_dem::factory::Insertion;
+    use repose_dem::region::Region;
+    use repose_dem::sink::SinkRule;
+    let case = good("factories.toml");
+    assert_eq!(case.factory_names, ["rain", "heap"]);
+    assert_eq!(case.sink_names, ["below", "far", "hole"]);
+    assert_eq!(case.world.bodies.len(), 0);
+    let rain = case.factories[0].spec();
+    assert_eq!(
+        rain.insertion,
+        Insertion::Rate {
+            per_second: 2000.0,
+            start: 1e-3
+        }
+    );
+    assert_eq!(rain.count, 500);
+    assert_eq!(rain.shapes.len(), 2);
+    assert_eq!(rain.shapes[0].fraction, 0.24);
+    assert_eq!(rain.velocity, DVec3::new(0.0, 0.0, -0.5));
+    assert!(rain.avoid_walls);
+    assert_eq!((rain.seed, rain.stream), (42, 0));
+    assert_eq!(
+        rain.region,
+        Region::Cylinder {
+            base_centre: DVec3::new(0.0, 0.0, 0.1),
+            axis: DVec3::Z,
+            radius: 0.05,
+            length: 0.03
+        }
+    );
+    let heap = case.factories[1].spec();
+    assert_eq!(heap.insertion, Insertion::AllAtOnce { at: 0.0 });
+    assert!(!heap.avoid_walls);
+    assert_eq!((heap.seed, heap.stream), (42, 1));
+    assert_eq!(heap.shapes[0].fraction, 1.0);
+    assert_eq!(
+        case.sinks[0].rule(),
+        &SinkRule::BelowPlane {
+            point: DVec3::new(0.0, 0.0, -0.05),
+            normal: DVec3::Z
+        }
+    );
+    assert!(matches!(
+        case.sinks[1].rule(),
+        SinkRule::Outside(Region::Box { .. })
+    ));
+    assert!(matches!(
+        case.sinks[2].rule(),
+        SinkRule::Inside(Region::Cylinder { .. })
+    ));
+    // Rayleigh times of the factories' shapes: pellets (3 mm spheres) and steel balls (2 mm).
+    assert_eq!(case.rayleigh_times.len(), 2);
+    let steel = &case.world.materials[1];
+    assert_eq!(steel.name, "steel");
+    assert!(close(
+        case.min_rayleigh_time,
+        rayleigh_time(steel, 2e-3),
+        1e-12
+    ));
+    assert!(close(case.settings.skin, 0.1 * 4e-3, 1e-12));
+    // The resolved case fills in start and the single entry's fraction.
+    let t = &case.resolved_toml;
+    assert!(t.contains("start = 0.001"), "{t}");
+    assert!(t.contains("avoid_walls = false"), "{t}");
+
+    // Run: the heap's 50 balls come at the first step, the rain's from 1 ms at 2000 /s.
+    let mut sim = repose_dem::stepper::Simulation::new(case.world.clone(), case.settings);
+    sim.factories = case.factories.clone();
+    sim.sinks = case.sinks.clone();
+    sim.step().unwrap();
+    assert_eq!(sim.world.bodies.len(), 50);
+    while sim.world.time < 1.6e-3 {
+        sim.step().unwrap();
+    }
+    assert_eq!(sim.world.bodies.len(), 52, "rain bodies at 1 ms and 1.5 ms");
+    assert!(
+        sim.world.bodies.position[50..]
+            .iter()
+            .all(|p| p.z > 0.1 && p.z < 0.13 && p.truncate().length() < 0.05)
+    );
+}
+
+/// The funnel on the plate: its walls at the right heights and radii, queried through
+/// `WallGeometry::touch` at known points; the generator and the sink; the resolved parameters.
+#[test]
+fn the_funnel_on_a_plate_is_expanded_at_the_right_heights_and_radii() {
+    use repose_case::{Base, FunnelRepose};
+    use repose_dem::factory::Insertion;
+    use repose_dem::region::Region;
+    use repose_dem::sink::SinkRule;
+    let case = good("funnel_plate.toml");
+    let e: &FunnelRepose = case.experiment.as_ref().unwrap();
+    let w = &case.world;
+    let names: Vec<&str> = w.walls.iter().map(|w| w.name.as_str()).collect();
+    assert_eq!(names, ["plate", "funnel", "outlet-tube", "gate"]);
+    assert_eq!(e.base, Base::Plate);
+    assert_eq!(e.base_walls, [0]);
+    assert_eq!(
+        (e.funnel_wall, e.outlet_tube_wall, e.gate_wall),
+        (1, Some(2), 3)
+    );
+    assert_eq!(e.drop_height, 0.105);
+    assert_eq!(e.plate_radius, 0.102);
+    assert_eq!(e.border_height, 0.0);
+    assert_eq!(e.funnel_outlet_radius, 0.03);
+    assert_eq!(e.funnel_inlet_radius, 0.105);
+    assert_eq!(e.funnel_height, 0.13);
+    assert_eq!(e.outlet_tube_length, 0.02);
+    assert_eq!(e.outlet_z, 0.105);
+    assert!(close(e.inlet_z, 0.255, 1e-12));
+    assert_eq!(e.count, 2000);
+    assert_eq!(e.rate, 4000.0);
+    assert_eq!(e.rest.kinetic_energy_per_mass, 1e-4);
+    assert_eq!(e.rest.max_speed, 0.05);
+    assert_eq!(e.rest.check_every, 0.01);
+    assert_eq!(
+        (
+            e.fill_time_limit,
+            e.discharge_time_limit,
+            e.settle_time_limit
+        ),
+        (3.0, 4.0, 3.0)
+    );
+    let steel = w.materials.iter().position(|m| m.name == "steel").unwrap();
+    assert_eq!(e.wall_material.0 as usize, steel);
+    assert!(w.walls.iter().all(|wall| wall.material == e.wall_material));
+    assert!(
+        w.walls
+            .iter()
+            .all(|wall| wall.removal.is_none() && wall.active)
+    );
+
+    let r = 1e-3;
+    let touch = |wall: usize, p: DVec3| w.walls[wall].geometry.touch(0, p, r);
+    // The cone: outlet radius 30 mm at z = 125 mm (above the 20 mm tube), inlet 105 mm at
+    // 255 mm. Halfway up, at z = 190 mm, its radius is 67.5 mm.
+    let (rb, rt, zb, zt) = (0.03, 0.105, 0.125, 0.255);
+    let (slant_r, slant_z): (f64, f64) = (0.13, rb - rt);
+    let n = (slant_r * slant_r + slant_z * slant_z).sqrt();
+    let outward = DVec3::new(slant_r / n, 0.0, slant_z / n);
+    for f in [0.1, 0.5, 0.9] {
+        let on = DVec3::new(rb + f * (rt - rb), 0.0, zb + f * (zt - zb));
+        // Half a radius inside and outside: the shell is touched from both sides.
+        let inside = touch(1, on - 0.5 * r * outward).expect("touches from inside");
+        assert!(close(inside.overlap, 0.5 * r, 1e-6), "{inside:?}");
+        assert!((inside.normal + outward).length() < 1e-9, "{inside:?}");
+        let outside = touch(1, on + 0.5 * r * outward).expect("touches from outside");
+        assert!(close(outside.overlap, 0.5 * r, 1e-6), "{outside:?}");
+        assert!((outside.normal - outward).length() < 1e-9, "{outside:?}");
+        assert!((inside.point - on).length() < 1e-9);
+        // Two radii in from the surface: no touch.
+        assert!(touch(1, on - 2.0 * r * outward).is_none());
+    }
+    // Nothing of the cone below its bottom rim or above its top rim.
+    assert!(touch(1, DVec3::new(rb, 0.0, zb - 2.0 * r)).is_none());
+    assert!(touch(1, DVec3::new(rt, 0.0, zt + 2.0 * r)).is_none());
+    // The outlet tube: radius 30 mm from z = 105 to 125 mm.
+    let t = touch(2, DVec3::new(0.0, 0.0295, 0.115)).expect("tube");
+    assert!(close(t.overlap, 0.5 * r, 1e-6));
+    assert!(touch(2, DVec3::new(0.0, 0.0295, 0.1035)).is_none());
+    // The gate closes the outlet at z = 105 mm, 1 mm beyond its radius.
+    let g = touch(3, DVec3::new(0.0, 0.0, 0.1055)).expect("gate");
+    assert!(close(g.overlap, 0.5 * r, 1e-6));
+    assert!(touch(3, DVec3::new(0.0305, 0.0, 0.1055)).is_some());
+    assert!(touch(3, DVec3::new(0.0330, 0.0, 0.105)).is_none());
+    assert_eq!(e.gate_radius, 0.031);
+    // The plate at z = 0, radius 102 mm.
+    assert!(touch(0, DVec3::new(0.1, 0.0, 0.0005)).is_some());
+    assert!(touch(0, DVec3::new(0.104, 0.0, 0.0005)).is_none());
+
+    // The generator: a rate factory in the cylinder of radius 90 mm from z = 265 to 285 mm.
+    assert_eq!(case.factory_names[e.factory], "funnel_repose.generator");
+    let g = case.factories[e.factory].spec();
+    assert_eq!(
+        g.region,
+        Region::Cylinder {
+            base_centre: DVec3::new(0.0, 0.0, 0.265),
+            axis: DVec3::Z,
+            radius: 0.09,
+            length: 0.02
+        }
+    );
+    assert!(close(e.generator_bottom_z, 0.265, 1e-12));
+    assert_eq!(g.region, e.generator_region());
+    assert_eq!(
+        g.insertion,
+        Insertion::Rate {
+            per_second: 4000.0,
+            start: 0.0
+        }
+    );
+    assert_eq!(g.count, 2000);
+    assert!(g.avoid_walls);
+    assert_eq!((g.seed, g.stream), (1, 0));
+    assert_eq!(g.shapes.len(), 2);
+    // The sink below the base.
+    assert_eq!(e.sink_z, -0.05);
+    assert_eq!(
+        case.sinks[e.sink].rule(),
+        &SinkRule::BelowPlane {
+            point: DVec3::new(0.0, 0.0, -0.05),
+            normal: DVec3::Z
+        }
+    );
+    // The time step is checked against the pellets the generator makes: 1e-6 s is 1.5 % of it.
+    assert!(close(case.time_step_rayleigh_fraction, 0.0149, 1e-2));
+}
+
+/// The funnel on the pellet base: a container floor and a border touched from both sides; the
+/// paper's six classes, inserted by the generator at 4000 per second.
+#[test]
+fn the_funnel_on_a_pellet_bed_has_a_container_and_the_six_classes() {
+    use repose_case::Base;
+    let case = good("funnel_pellet_bed.toml");
+    let e = case.experiment.as_ref().unwrap();
+    let w = &case.world;
+    let names: Vec<&str> = w.walls.iter().map(|w| w.name.as_str()).collect();
+    assert_eq!(
+        names,
+        ["container-floor", "container-border", "funnel", "gate"]
+    );
+    assert_eq!(e.base, Base::PelletBed);
+    assert_eq!(e.base_walls, [0, 1]);
+    assert_eq!(e.outlet_tube_wall, None);
+    assert_eq!(e.border_height, 0.01);
+    assert_eq!(e.outlet_z, 0.12);
+    assert!(close(e.inlet_z, 0.25, 1e-12));
+    let touch = |wall: usize, p: DVec3| w.walls[wall].geometry.touch(0, p, 1e-3);
+    // The border: radius 102 mm up to z = 10 mm, touched from inside and from outside.
+    let inside = touch(1, DVec3::new(0.1015, 0.0, 0.005)).unwrap();
+    assert!((inside.normal + DVec3::X).length() < 1e-9);
+    let outside = touch(1, DVec3::new(0.1025, 0.0, 0.005)).unwrap();
+    assert!((outside.normal - DVec3::X).length() < 1e-9);
+    assert!(touch(1, DVec3::new(0.1015, 0.0, 0.0125)).is_none());
+    // The cone starts at the outlet, z = 120 mm, with no tube.
+    let c = touch(2, DVec3::new(0.03, 0.0, 0.1205)).unwrap();
+    assert!(c.overlap > 0.0);
+    let gate = touch(3, DVec3::new(0.0, 0.0, 0.1205)).unwrap();
+    assert!(close(gate.overlap, 5e-4, 1e-6));
+
+    let g = case.factories[e.factory].spec();
+    assert_eq!(g.shapes.len(), 6);
+    let spheres: Vec<usize> = g
+        .shapes
+        .iter()
+        .map(|c| w.shapes[c.shape.0 as usize].spheres.len())
+        .collect();
+    assert_eq!(spheres, [2, 3, 4, 5, 7, 8]);
+    for (c, v) in g
+        .shapes
+        .iter()
+        .zip([250e-9, 350e-9, 450e-9, 550e-9, 650e-9, 750e-9])
+    {
+        assert!(close(w.shapes[c.shape.0 as usize].volume, v, 1e-12));
+    }
+    let t = &case.resolved_toml;
+    assert!(t.contains("base = \"pellet-bed\""), "{t}");
+    assert!(t.contains("border_height = 0.01"), "{t}");
+
+    // The generator inserts pellets at the rate, inside its cylinder, clear of the walls.
+    let mut sim = repose_dem::stepper::Simulation::new(case.world.clone(), case.settings);
+    sim.factories = case.factories.clone();
+    sim.sinks = case.sinks.clone();
+    let steps = (2.6e-3 / case.settings.time_step) as usize;
+    for _ in 0..steps {
+        sim.step().unwrap();
+    }
+    let n = sim.world.bodies.len();
+    assert!(
+        (10..=11).contains(&n),
+        "{n} pellets after 2.6 ms at 4000 /s"
+    );
+    assert!(
+        sim.world
+            .bodies
+            .position
+            .iter()
+            .all(|p| p.z > 0.25 && p.z < 0.29 && p.truncate().length() < 0.09)
+    );
+}
+
+/// The contact mass defaults to the body's, and `Side::Both` is a choice for curved walls.
+#[test]
+fn contact_mass_and_both_sided_walls_are_read() {
+    use repose_dem::walls::Side;
+    use repose_dem::world::ContactMass;
+    let case = good("minimal.toml");
+    assert_eq!(case.world.contact_mass, ContactMass::Body);
+    assert!(case.resolved_toml.contains("contact_mass = \"body\""));
+    let text = std::fs::read_to_string(fixtures("good").join("minimal.toml")).unwrap()
+        + "\n[[walls]]\nname = \"shell\"\nmaterial = \"glass\"\n\
+           cone = { base_centre = [0, 0, 0.1], axis = [0, 0, 1], radius_bottom = 0.02, \
+           radius_top = 0.05, length = 0.05, side = \"both\" }\n";
+    let case = parse(&text, Path::new("."), "both").unwrap();
+    let WallGeometry::Cone(c) = &case.world.walls[1].geometry else {
+        panic!("a cone");
+    };
+    assert_eq!(c.side(), Side::Both);
+}
