@@ -164,7 +164,16 @@ pub fn run<E>(
                          limit: f64,
                          done: &dyn Fn(&Simulation) -> Option<String>|
      -> Result<Result<String, Instability>, E> {
-        step_phase(sim, records, phases, check_steps, name, limit, done, &mut after_step)
+        step_phase(
+            sim,
+            records,
+            phases,
+            check_steps,
+            name,
+            limit,
+            done,
+            &mut after_step,
+        )
     };
 
     let rest = phases.rest;
@@ -173,7 +182,13 @@ pub fn run<E>(
         let inserted = sim.factories.iter().all(|f| f.is_done());
         (inserted && at_rest(sim, &rest)).then(|| "at rest".to_string())
     };
-    match run_phase(sim, &mut records, "fill", phases.fill_time_limit, &fill_done)? {
+    match run_phase(
+        sim,
+        &mut records,
+        "fill",
+        phases.fill_time_limit,
+        &fill_done,
+    )? {
         Err(e) => return Ok(finish(records, FunnelStatus::Unstable(e), sim, phases)),
         Ok(why) if why != "at rest" => status = FunnelStatus::TimeLimit("fill"),
         Ok(_) => {}
@@ -193,7 +208,13 @@ pub fn run<E>(
         }
         at_rest(sim, &rest).then(|| "flow stopped".to_string())
     };
-    match run_phase(sim, &mut records, "discharge", phases.discharge_time_limit, &discharge_done)? {
+    match run_phase(
+        sim,
+        &mut records,
+        "discharge",
+        phases.discharge_time_limit,
+        &discharge_done,
+    )? {
         Err(e) => return Ok(finish(records, FunnelStatus::Unstable(e), sim, phases)),
         Ok(why) if why == "funnel empty" => {}
         Ok(_) => {
@@ -208,7 +229,13 @@ pub fn run<E>(
 
     // 4. The pile comes to rest.
     let settle_done = |sim: &Simulation| at_rest(sim, &rest).then(|| "at rest".to_string());
-    match run_phase(sim, &mut records, "settle", phases.settle_time_limit, &settle_done)? {
+    match run_phase(
+        sim,
+        &mut records,
+        "settle",
+        phases.settle_time_limit,
+        &settle_done,
+    )? {
         Err(e) => return Ok(finish(records, FunnelStatus::Unstable(e), sim, phases)),
         Ok(why) if why != "at rest" && status == FunnelStatus::Completed => {
             status = FunnelStatus::TimeLimit("settle")

@@ -3,6 +3,7 @@
 //! command line over this library.
 
 pub mod check;
+pub mod experiment;
 pub mod frames;
 pub mod output;
 pub mod run;

@@ -179,8 +179,9 @@ pub fn export_geometry(case: &Case, dir: &Path) -> Result<Vec<String>> {
     Ok(files)
 }
 
-/// Runs `case` to its duration, writing outputs into `opts.out_dir`.
-pub fn execute(case: Case, opts: &RunOptions) -> Result<RunOutcome> {
+/// Runs `case` to its duration (or, for an experiment, through its phases), writing outputs into
+/// `opts.out_dir`.
+pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
     let wall_clock = Instant::now();
     let out_dir = opts.out_dir.clone();
     fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
@@ -203,44 +204,123 @@ pub fn execute(case: Case, opts: &RunOptions) -> Result<RunOutcome> {
     let total_steps = (duration / dt - 1e-9).ceil().max(1.0) as u64;
     let bar = progress_bar(opts.progress, total_steps);
 
-    let mut sim = Simulation::new(case.world.clone(), case.settings);
+    let world = std::mem::replace(
+        &mut case.world,
+        repose_dem::world::World::new(
+            Vec::new(),
+            Default::default(),
+            Vec::new(),
+            Default::default(),
+            repose_dem::glam::DVec3::ZERO,
+        ),
+    );
+    let mut sim = Simulation::new(world, case.settings);
+    for factory in std::mem::take(&mut case.factories) {
+        sim.add_factory(factory)
+            .context("a factory could not be prepared")?;
+    }
+    sim.sinks = std::mem::take(&mut case.sinks);
+
     let mut sphere_steps = 0.0f64;
     let mut loop_time = Duration::ZERO;
-    let (instability, io_result) = pool.install(|| -> (Option<Instability>, Result<()>) {
-        if let Err(e) = outputs.write(&sim, true) {
-            return (None, Err(e));
-        }
-        while sim.world.step < total_steps {
-            let spheres = sim.world.spheres.len() as f64;
-            let t0 = Instant::now();
-            let result = sim.step();
-            loop_time += t0.elapsed();
+    let experiment = case.experiment.clone();
+    let mut after_step =
+        |sim: &Simulation, phase: &str, spheres: f64, step_time: Duration| -> Result<()> {
+            loop_time += step_time;
             sphere_steps += spheres;
-            if let Err(e) = result {
-                return (Some(e), outputs.write(&sim, true));
-            }
-            if let Err(e) = outputs.write(&sim, false) {
-                return (None, Err(e));
-            }
+            outputs.write(sim, false)?;
             if sim.world.step.is_multiple_of(256) {
-                bar.set_position(sim.world.step);
+                bar.set_position(sim.world.step.min(total_steps));
                 let rate = sphere_steps / loop_time.as_secs_f64().max(1e-9);
                 bar.set_message(format!(
-                    "t = {:.4} s of {:.4} s, {:.2e} sphere-steps/s",
-                    sim.world.time, duration, rate
+                    "{phase}t = {:.4} s of {:.4} s, {} particles, {:.2e} sphere-steps/s",
+                    sim.world.time,
+                    duration,
+                    sim.world.bodies.len(),
+                    rate
                 ));
             }
+            Ok(())
+        };
+    let mut last = Instant::now();
+    let (instability, funnel, io_result) = pool.install(|| {
+        if let Err(e) = outputs_initial(&mut after_step, &sim) {
+            return (None, None, Err(e));
         }
-        (None, outputs.write(&sim, true))
+        match &experiment {
+            None => {
+                while sim.world.step < total_steps {
+                    let spheres = sim.world.spheres.len() as f64;
+                    let t0 = Instant::now();
+                    let result = sim.step();
+                    let elapsed = t0.elapsed();
+                    if let Err(e) = result {
+                        return (Some(e), None, Ok(()));
+                    }
+                    if let Err(e) = after_step(&sim, "", spheres, elapsed) {
+                        return (None, None, Err(e));
+                    }
+                }
+                (None, None, Ok(()))
+            }
+            Some(exp) => {
+                let phases = crate::experiment::phases(exp, duration);
+                let result = repose_lab::funnel::run(&mut sim, &phases, |sim, phase| {
+                    let now = Instant::now();
+                    let elapsed = now - last;
+                    last = now;
+                    after_step(
+                        sim,
+                        &format!("{phase}: "),
+                        sim.world.spheres.len() as f64,
+                        elapsed,
+                    )
+                });
+                match result {
+                    Ok(outcome) => {
+                        let unstable = match &outcome.status {
+                            repose_lab::funnel::FunnelStatus::Unstable(e) => Some(e.clone()),
+                            _ => None,
+                        };
+                        (unstable, Some(outcome), Ok(()))
+                    }
+                    Err(e) => (None, None, Err(e)),
+                }
+            }
+        }
     });
     bar.finish_and_clear();
     io_result?;
+    outputs.write(&sim, true)?;
 
-    let status = match &instability {
-        None => "completed".to_string(),
-        Some(e) => format!("unstable: {e}"),
+    let mut experiment_summary = None;
+    let mut angle = None;
+    if let (Some(exp), Some(outcome)) = (&experiment, &funnel) {
+        let measured = if outcome.status.measurable() {
+            crate::experiment::measure(&sim, exp)
+        } else {
+            Err(outcome.status.describe())
+        };
+        if let Ok(m) = &measured {
+            angle = Some(m.measurement.primary.angle_deg);
+            let title = format!(
+                "{} — drop height {:.0} mm",
+                case.name,
+                exp.drop_height * 1e3
+            );
+            outputs
+                .files
+                .extend(crate::experiment::picture(m, &out_dir, &title)?);
+        }
+        experiment_summary = Some(crate::experiment::summary(exp, outcome, &measured, &sim));
+    }
+
+    let status = match (&instability, &funnel) {
+        (Some(e), _) => format!("unstable: {e}"),
+        (None, Some(outcome)) => outcome.status.describe(),
+        (None, None) => "completed".to_string(),
     };
-    let summary = summarize(
+    let mut summary = summarize(
         &case,
         &sim,
         status,
@@ -249,12 +329,9 @@ pub fn execute(case: Case, opts: &RunOptions) -> Result<RunOutcome> {
         opts.threads,
         outputs.files.clone(),
     );
-    let mut files = summary.outputs.clone();
-    files.push("summary.json".into());
-    let summary = Summary {
-        outputs: files,
-        ..summary
-    };
+    summary.angle_of_repose_deg = angle;
+    summary.experiment = experiment_summary;
+    summary.outputs.push("summary.json".into());
     let json = serde_json::to_value(&summary).context("encoding the summary")?;
     write_json_atomic(out_dir.join("summary.json"), &json)
         .with_context(|| format!("writing {}", out_dir.join("summary.json").display()))?;
@@ -263,6 +340,14 @@ pub fn execute(case: Case, opts: &RunOptions) -> Result<RunOutcome> {
         out_dir,
         instability,
     })
+}
+
+/// The outputs at t = 0.
+fn outputs_initial(
+    after_step: &mut impl FnMut(&Simulation, &str, f64, Duration) -> Result<()>,
+    sim: &Simulation,
+) -> Result<()> {
+    after_step(sim, "", 0.0, Duration::ZERO)
 }
 
 fn progress_bar(enabled: bool, total: u64) -> ProgressBar {
@@ -326,6 +411,27 @@ fn summarize(
             .collect(),
         outputs,
         warnings: case.warnings.clone(),
+        factories: sim
+            .factories
+            .iter()
+            .map(|f| {
+                let r = f.report();
+                serde_json::json!({
+                    "requested": r.requested, "inserted": r.inserted, "pending": r.pending,
+                    "late": r.late, "note": r.lateness(),
+                })
+            })
+            .collect(),
+        sinks: sim
+            .sinks
+            .iter()
+            .map(|k| {
+                let r = k.report();
+                serde_json::json!({ "deleted": r.deleted, "deleted_mass": r.deleted_mass })
+            })
+            .collect(),
+        angle_of_repose_deg: None,
+        experiment: None,
     }
 }
 

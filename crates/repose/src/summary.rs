@@ -70,4 +70,13 @@ pub struct Summary {
     pub outputs: Vec<String>,
     /// Warnings from the case.
     pub warnings: Vec<String>,
+    /// What each factory inserted, and whether it fell behind its rate.
+    pub factories: Vec<serde_json::Value>,
+    /// What each sink deleted.
+    pub sinks: Vec<serde_json::Value>,
+    /// The angle of repose by the primary (the experiment's height/base) method, for an
+    /// experiment whose pile could be measured [deg].
+    pub angle_of_repose_deg: Option<f64>,
+    /// The experiment's phases, per-method angles and particle counts.
+    pub experiment: Option<serde_json::Value>,
 }
