@@ -69,6 +69,9 @@ fn main() -> ExitCode {
                             s.sphere_steps_per_second,
                             s.threads
                         );
+                        if let Some(e) = &s.experiment {
+                            print_experiment(e, &outcome.out_dir);
+                        }
                         println!("outputs in {}", outcome.out_dir.display());
                     }
                     match outcome.instability {
@@ -89,6 +92,51 @@ fn main() -> ExitCode {
                 }
             }
         }
+    }
+}
+
+/// The funnel test's result in words: the angle by each method, and where the pictures are.
+fn print_experiment(e: &serde_json::Value, out: &std::path::Path) {
+    println!("piling test: {}", e["status"].as_str().unwrap_or(""));
+    let p = &e["particles"];
+    println!(
+        "  pellets: {} inserted, {} on the base, {} rolled off, {} left in the funnel",
+        p["inserted"], p["on_base"], p["fell_off_the_base"], p["left_in_funnel"]
+    );
+    if let Some(phases) = e["phases"].as_array() {
+        for ph in phases {
+            println!(
+                "  {:9} {:.3} s to {:.3} s, ended by {} ({:.1} s wall)",
+                ph["phase"].as_str().unwrap_or(""),
+                ph["start"].as_f64().unwrap_or(0.0),
+                ph["end"].as_f64().unwrap_or(0.0),
+                ph["ended_by"].as_str().unwrap_or(""),
+                ph["wall_time"].as_f64().unwrap_or(0.0)
+            );
+        }
+    }
+    match e["angle_of_repose_deg"].as_f64() {
+        Some(angle) => {
+            let m = &e["methods"];
+            let line = |key: &str| {
+                format!(
+                    "{:.1}° ± {:.1}°",
+                    m[key]["angle_deg"].as_f64().unwrap_or(f64::NAN),
+                    m[key]["spread_deg"].as_f64().unwrap_or(f64::NAN)
+                )
+            };
+            println!("angle of repose: {angle:.1}° (height/base, the paper's method)");
+            println!("  height/base {}", line("height_base"));
+            println!("  surface fit {}", line("surface_fit"));
+            println!("  silhouette  {}", line("silhouette"));
+            println!("picture: {}", out.join("pile.png").display());
+        }
+        None => println!(
+            "no angle: {}",
+            e["measurement_error"]
+                .as_str()
+                .unwrap_or("the pile could not be measured")
+        ),
     }
 }
 
