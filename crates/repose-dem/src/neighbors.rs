@@ -160,23 +160,52 @@ impl NeighborList {
         old_walls.sort_unstable_by_key(|e| e.0);
 
         self.build_pairs(world);
-        for p in &mut self.pairs {
-            let (ui, uj) = (s.uid[p.i as usize], s.uid[p.j as usize]);
-            if let Ok(k) = old_pairs.binary_search_by_key(&(ui, uj), |e| e.0) {
-                p.history = old_pairs[k].1;
-            } else if let Ok(k) = old_pairs.binary_search_by_key(&(uj, ui), |e| e.0) {
-                // Same contact seen from the other side: the history vectors change sign.
-                let h = old_pairs[k].1;
-                p.history = ContactHistory {
-                    tangential: -h.tangential,
-                    rolling: -h.rolling,
-                };
+        // Spheres keep their order and new ones get larger ids, so the new lists come out in
+        // increasing key order like the old ones: a merge join finds the history in linear time.
+        // (A binary search, which also finds a contact seen from the other side, is the fallback.)
+        let keys_ascending = self.pairs.windows(2).all(|w| {
+            (s.uid[w[0].i as usize], s.uid[w[0].j as usize])
+                < (s.uid[w[1].i as usize], s.uid[w[1].j as usize])
+        });
+        if keys_ascending {
+            let mut k = 0;
+            for p in &mut self.pairs {
+                let key = (s.uid[p.i as usize], s.uid[p.j as usize]);
+                while k < old_pairs.len() && old_pairs[k].0 < key {
+                    k += 1;
+                }
+                if k < old_pairs.len() && old_pairs[k].0 == key {
+                    p.history = old_pairs[k].1;
+                }
+            }
+        } else {
+            for p in &mut self.pairs {
+                let (ui, uj) = (s.uid[p.i as usize], s.uid[p.j as usize]);
+                if let Ok(k) = old_pairs.binary_search_by_key(&(ui, uj), |e| e.0) {
+                    p.history = old_pairs[k].1;
+                } else if let Ok(k) = old_pairs.binary_search_by_key(&(uj, ui), |e| e.0) {
+                    // Same contact seen from the other side: the history vectors change sign.
+                    let h = old_pairs[k].1;
+                    p.history = ContactHistory {
+                        tangential: -h.tangential,
+                        rolling: -h.rolling,
+                    };
+                }
             }
         }
         self.build_walls(world);
+        let mut k = 0;
+        let mut previous = None;
         for c in &mut self.walls {
             let key = (s.uid[c.sphere as usize], c.wall, c.feature);
-            if let Ok(k) = old_walls.binary_search_by_key(&key, |e| e.0) {
+            if previous.is_some_and(|p| p >= key) {
+                k = 0; // not ascending (never expected): restart the scan
+            }
+            previous = Some(key);
+            while k < old_walls.len() && old_walls[k].0 < key {
+                k += 1;
+            }
+            if k < old_walls.len() && old_walls[k].0 == key {
                 c.history = old_walls[k].1;
             }
         }
