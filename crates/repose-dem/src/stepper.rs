@@ -357,18 +357,26 @@ impl Simulation {
             s.arm.par_iter_mut(),
             s.velocity.par_iter_mut(),
             s.omega.par_iter_mut(),
+            s.omega_unit.par_iter_mut(),
             s.offset.par_iter(),
             s.body.par_iter(),
         )
             .into_par_iter()
             .with_min_len(2048)
-            .for_each(|(x, arm, v, w, offset, body)| {
+            .for_each(|(x, arm, v, w, w_unit, offset, body)| {
                 let k = *body as usize;
-                let a = b.orientation[k] * *offset;
+                let omega = b.omega[k];
+                // A single sphere sits at its body's centre: no rotation of the offset needed.
+                let a = if *offset == DVec3::ZERO {
+                    DVec3::ZERO
+                } else {
+                    b.orientation[k] * *offset
+                };
                 *arm = a;
                 *x = b.position[k] + a;
-                *w = b.omega[k];
-                *v = b.velocity[k] + b.omega[k].cross(a);
+                *w = omega;
+                *w_unit = contact::constant_torque::unit_or_zero(omega);
+                *v = b.velocity[k] + omega.cross(a);
             });
     }
 
@@ -486,6 +494,8 @@ impl Simulation {
                             - wall.velocity,
                         omega_i: s.omega[i],
                         omega_j: DVec3::ZERO,
+                        omega_unit_i: s.omega_unit[i],
+                        omega_unit_j: DVec3::ZERO,
                         lever_i: lever(
                             model.rolling_lever,
                             s.arm[i],
@@ -656,6 +666,8 @@ fn pair_contact(world: &World, model: &ContactModel, c: &mut PairContact, dt: f6
             - (s.velocity[j] + s.omega[j].cross(cj)),
         omega_i: s.omega[i],
         omega_j: s.omega[j],
+        omega_unit_i: s.omega_unit[i],
+        omega_unit_j: s.omega_unit[j],
         lever_i: lever(model.rolling_lever, s.arm[i], ci, li, ri, r_eff),
         lever_j: lever(model.rolling_lever, s.arm[j], cj, lj, rj, r_eff),
         rolling_inertia: if matches!(model.rolling, Rolling::Epsd { .. }) {

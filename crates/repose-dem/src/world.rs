@@ -18,6 +18,8 @@ pub struct Spheres {
     pub velocity: Vec<DVec3>,
     /// Angular velocity of the owning body [rad/s].
     pub omega: Vec<DVec3>,
+    /// Its direction `ω/|ω|`, or zero when the body does not rotate [-].
+    pub omega_unit: Vec<DVec3>,
     /// Vector from the body's centre of mass to the sphere centre, world frame [m].
     pub arm: Vec<DVec3>,
     /// Centre in the body's principal frame [m].
@@ -251,6 +253,8 @@ impl World {
             sp.position.push(state.position + arm);
             sp.velocity.push(state.velocity + state.omega.cross(arm));
             sp.omega.push(state.omega);
+            sp.omega_unit
+                .push(crate::contact::constant_torque::unit_or_zero(state.omega));
             sp.arm.push(arm);
             sp.offset.push(offset);
             sp.radius.push(radius);
@@ -316,6 +320,7 @@ impl World {
         retain(&mut s.position, &keep_sphere);
         retain(&mut s.velocity, &keep_sphere);
         retain(&mut s.omega, &keep_sphere);
+        retain(&mut s.omega_unit, &keep_sphere);
         retain(&mut s.arm, &keep_sphere);
         retain(&mut s.offset, &keep_sphere);
         retain(&mut s.radius, &keep_sphere);

@@ -20,8 +20,9 @@ use crate::material::PairProperties;
 /// Below this angular speed a body counts as not rotating [rad/s].
 const OMEGA_EPSILON: f64 = 1e-12;
 
+/// `w/|w|`, or zero below [`OMEGA_EPSILON`].
 #[inline]
-fn unit_or_zero(w: DVec3) -> DVec3 {
+pub fn unit_or_zero(w: DVec3) -> DVec3 {
     let l = w.length();
     if l > OMEGA_EPSILON {
         w / l
@@ -41,11 +42,11 @@ pub fn rolling_torque(
     let scale = props.rolling_friction * normal_force.max(0.0);
     match omega {
         RollingOmega::Own => {
-            let ti = -scale * input.lever_i * unit_or_zero(input.omega_i);
+            let ti = -scale * input.lever_i * input.omega_unit_i;
             let tj = if input.wall {
                 DVec3::ZERO
             } else {
-                -scale * input.lever_j * unit_or_zero(input.omega_j)
+                -scale * input.lever_j * input.omega_unit_j
             };
             (ti, tj)
         }
@@ -75,6 +76,8 @@ mod tests {
         let mut i = input(1e-6, DVec3::ZERO);
         i.omega_i = DVec3::new(0.0, 3.0, 0.0);
         i.omega_j = DVec3::new(0.0, 3.0, 0.0);
+        i.omega_unit_i = DVec3::Y;
+        i.omega_unit_j = DVec3::Y;
         let (ti, tj) = rolling_torque(&p, &i, 2.0, RollingOmega::Own);
         assert_eq!(ti, DVec3::new(0.0, -0.1 * 2.0 * 0.01, 0.0));
         assert_eq!(tj, ti);

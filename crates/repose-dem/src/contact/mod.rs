@@ -128,6 +128,10 @@ pub struct ContactInput {
     pub omega_i: DVec3,
     /// Angular velocity of body j (zero for a wall) [rad/s].
     pub omega_j: DVec3,
+    /// `ω_i/|ω_i|`, or zero for a body that does not rotate [-].
+    pub omega_unit_i: DVec3,
+    /// `ω_j/|ω_j|`, or zero [-].
+    pub omega_unit_j: DVec3,
     /// Rolling lever arm of i under the chosen [`RollingLever`] [m].
     pub lever_i: f64,
     /// Rolling lever arm of j (unused for a wall) [m].
@@ -263,6 +267,8 @@ pub(crate) mod test_support {
             relative_velocity: v_rel,
             omega_i: DVec3::ZERO,
             omega_j: DVec3::ZERO,
+            omega_unit_i: DVec3::ZERO,
+            omega_unit_j: DVec3::ZERO,
             lever_i: 0.01,
             lever_j: 0.01,
             rolling_inertia: 1e-7,
@@ -292,11 +298,14 @@ mod tests {
         let props = glass_pair(0.5, 0.3, 0.1);
         let mut a = input(1e-5, DVec3::new(0.3, -0.1, -0.5));
         a.omega_i = DVec3::new(1.0, 0.0, 0.0);
+        a.omega_unit_i = DVec3::X;
         let mut b = a;
         b.normal = -a.normal;
         b.relative_velocity = -a.relative_velocity;
         b.omega_i = a.omega_j;
         b.omega_j = a.omega_i;
+        b.omega_unit_i = a.omega_unit_j;
+        b.omega_unit_j = a.omega_unit_i;
         let (mut ha, mut hb) = (ContactHistory::default(), ContactHistory::default());
         let ra = evaluate(&model, &props, &a, &mut ha);
         let rb = evaluate(&model, &props, &b, &mut hb);
