@@ -30,6 +30,7 @@
 //! | `rolling_damping` | ≥ 0, EPSD η_r (only with `"epsd"`) | 0.3 |
 //! | `tangential_damping` | ≥ 0, C_t of eq. 7 (only with `"mindlin-deresiewicz"`) | sqrt(5/6) × normal damping ratio |
 //! | `attractive_damping` | bool | false |
+//! | `contact_mass` | `"body"`, `"sphere-share"` | `"body"` |
 //! | `[materials.NAME]` | | |
 //! | `density` | q, density > 0 | required |
 //! | `youngs_modulus` | q, pressure > 0 | required |
@@ -40,7 +41,8 @@
 //! | `sliding_friction` | ≥ 0 | required |
 //! | `rolling_friction` | ≥ 0 | 0 |
 //! | `[shapes.NAME]` | exactly one definition key | |
-//! | `spheres` | [[x, y, z, radius], ...], q lengths, radius > 0 | required |
+//! | `spheres` | [[x, y, z, radius], ...], q lengths, radius > 0 | one of `spheres`, `pellet` |
+//! | `pellet` | `{ spheres, sphere_diameter, length \| volume \| class_volume, pellet_diameter, mass }` | pellet_diameter 6.08 mm; mass `"cylinder"` with class_volume, else `"union"` |
 //! | `[[particles]]` | | |
 //! | `shape`, `material` | names | required |
 //! | `position` | vector, length (centre of mass) | required |
@@ -55,12 +57,36 @@
 //! | `material` | name | required |
 //! | `plane` | `{ point, normal }` | one geometry required |
 //! | `disk` | `{ centre, normal, radius }` | |
-//! | `cylinder` | `{ base_centre, axis, radius, length, side }`, side `"inner"`/`"outer"` required | |
+//! | `cylinder` | `{ base_centre, axis, radius, length, side }`, side `"inner"`/`"outer"`/`"both"` required | |
 //! | `cone` | `{ base_centre, axis, radius_bottom, radius_top, length, side }` | |
 //! | `mesh` | `{ file, scale }` (STL; scale in m per file unit) | scale 1 |
 //! | `velocity` | vector, velocity (prescribed translation) | [0, 0, 0] |
 //! | `remove_at` | q, time ≥ 0 | none |
 //! | `remove_when_at_rest` | `{ kinetic_energy_per_mass, after }`, not with `remove_at` | none; 1e-4 J/kg, 0 s |
+//! | `[[factories]]` | | |
+//! | `name` | unique | required |
+//! | `region` | `{ cylinder = { base_centre, axis, radius, length } }` or `{ box = { min, max } }` | required |
+//! | `count` | integer ≥ 1 | required |
+//! | `mix` | `[{ shape, material, fraction }, ...]`, fraction > 0 (normalised) | required; fraction 1 for a single entry |
+//! | `rate`, `start` | q rate > 0 [1/s]; q time ≥ 0 | one of `rate`, `at`; start 0 |
+//! | `at` | q time ≥ 0 | |
+//! | `velocity` | vector, velocity | [0, 0, 0] |
+//! | `avoid_walls` | bool | true |
+//! | `[[sinks]]` | exactly one rule | |
+//! | `name` | unique | required |
+//! | `below` | `{ point, normal }` | normal [0, 0, 1] |
+//! | `outside`, `inside` | a region, as a factory's | |
+//! | `[experiment.funnel_repose]` | see [`FunnelReposeSpec`] | |
+//! | `drop_height` | q length > 0 | required |
+//! | `base` | `"plate"`, `"pellet-bed"` | `"plate"` |
+//! | `plate_radius`, `border_height` | q lengths > 0 | 102 mm, 10 mm (pellet-bed only) |
+//! | `funnel_inlet_diameter`, `funnel_outlet_diameter` | q lengths > 0, outlet < inlet | 210 mm, 60 mm |
+//! | `funnel_height`, `outlet_tube_length` | q length > 0; q length ≥ 0 | 130 mm (assumed), 0 |
+//! | `generator` | `{ radius, height, gap }`, radius < inlet radius | 90 mm, 20 mm, 10 mm |
+//! | `count`, `rate` | integer ≥ 1; q rate > 0 | 2000, 4000 /s |
+//! | `mix`, `wall_material` | as a factory's mix; a material name | required |
+//! | `rest` | `{ kinetic_energy_per_mass, max_speed, check_every }` | 1e-4 J/kg, 0.05 m/s, 10 ms |
+//! | `fill_time_limit`, `discharge_time_limit`, `settle_time_limit` | q times > 0 | 3 s, 4 s, 3 s |
 //! | `[output]` | | nothing written |
 //! | `states` | `{ every, file }`, every: q time > 0 | file `"states.csv"` |
 //! | `vtk` | `{ every, folder }`, every: q time > 0 | folder `"vtk"` |

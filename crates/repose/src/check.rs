@@ -2,8 +2,12 @@
 
 use std::fmt::Write;
 
-use repose_case::Case;
-use repose_dem::walls::WallGeometry;
+use glam::DVec3;
+use repose_case::{Base, Case};
+use repose_dem::factory::Insertion;
+use repose_dem::region::Region;
+use repose_dem::sink::SinkRule;
+use repose_dem::walls::{Side, WallGeometry};
 
 /// Bytes of memory per component sphere in the time loop, measured on the dense-column
 /// benchmark (sphere and body stores, about 3 candidate pairs per sphere with history and result
@@ -62,22 +66,48 @@ pub fn report(case: &Case) -> String {
         "  contact: {} normal, {} tangential, {} rolling (omega {}, lever {}, |F_n| {})",
         m.normal, m.tangential, m.rolling, m.rolling_omega, m.rolling_lever, m.rolling_normal_force
     );
+    for shape in &w.shapes {
+        if shape.spheres.len() > 1 {
+            let _ = writeln!(
+                out,
+                "  shape {}: {} spheres, smallest R = {:.4} mm, {:.4} mm across, mass volume {:.2} mm^3",
+                shape.name,
+                shape.spheres.len(),
+                shape.min_radius() * 1e3,
+                2.0 * shape.bounding_radius() * 1e3,
+                shape.volume * 1e9
+            );
+        }
+    }
     for wall in &w.walls {
         let kind = match &wall.geometry {
-            WallGeometry::Plane(_) => "plane".to_string(),
-            WallGeometry::Disk(d) => format!("disk, radius {:.4} m", d.radius()),
-            WallGeometry::Cylinder(c) => {
-                format!(
-                    "cylinder, radius {:.4} m, length {:.4} m",
-                    c.radius(),
-                    c.length()
-                )
-            }
+            WallGeometry::Plane(p) => format!(
+                "plane through {} m, normal {}",
+                vector(p.point()),
+                vector(p.normal())
+            ),
+            WallGeometry::Disk(d) => format!(
+                "disk, radius {:.4} m, centre {} m, normal {}",
+                d.radius(),
+                vector(d.centre()),
+                vector(d.normal())
+            ),
+            WallGeometry::Cylinder(c) => format!(
+                "cylinder, radius {:.4} m, length {:.4} m from {} m along {}, side {}",
+                c.radius(),
+                c.length(),
+                vector(c.base_centre()),
+                vector(c.axis()),
+                side(c.side())
+            ),
             WallGeometry::Cone(c) => format!(
-                "cone, radii {:.4} m to {:.4} m over {:.4} m",
+                "cone, radii {:.4} m to {:.4} m over {:.4} m from {} m along {}, side {}",
                 c.radius_bottom(),
                 c.radius_top(),
-                c.length()
+                c.length(),
+                vector(c.base_centre()),
+                vector(c.axis()),
+                side(c.side())
             ),
             WallGeometry::Mesh(m) => format!("mesh, {} triangles", m.triangles().len()),
         };
@@ -87,13 +117,172 @@ pub fn report(case: &Case) -> String {
             wall.name, kind, w.materials[wall.material.0 as usize].name
         );
     }
+    for (f, name) in case.factories.iter().zip(&case.factory_names) {
+        let spec = f.spec();
+        let when = match spec.insertion {
+            Insertion::AllAtOnce { at } => format!("all at t = {at} s"),
+            Insertion::Rate { per_second, start } => {
+                format!("{per_second} per second from t = {start} s")
+            }
+        };
+        let shapes: Vec<&str> = spec
+            .shapes
+            .iter()
+            .map(|c| w.shapes[c.shape.0 as usize].name.as_str())
+            .collect();
+        let _ = writeln!(
+            out,
+            "  factory {name}: {} particles ({}), {when}, in {}{}",
+            spec.count,
+            shapes.join(", "),
+            region(&spec.region),
+            if spec.avoid_walls {
+                ", clear of the walls"
+            } else {
+                ""
+            }
+        );
+    }
+    for (s, name) in case.sinks.iter().zip(&case.sink_names) {
+        let rule = match s.rule() {
+            SinkRule::BelowPlane { point, normal } => format!(
+                "deletes bodies behind the plane through {} m, normal {}",
+                vector(*point),
+                vector(*normal)
+            ),
+            SinkRule::Outside(r) => format!("deletes bodies outside {}", region(r)),
+            SinkRule::Inside(r) => format!("deletes bodies inside {}", region(r)),
+        };
+        let _ = writeln!(out, "  sink {name}: {rule}");
+    }
+    if let Some(e) = &case.experiment {
+        let mm = |x: f64| format!("{:.1} mm", x * 1e3);
+        let base = match e.base {
+            Base::Plate => format!("plate of radius {}", mm(e.plate_radius)),
+            Base::PelletBed => format!(
+                "pellet bed: container of radius {} with a {} border",
+                mm(e.plate_radius),
+                mm(e.border_height)
+            ),
+        };
+        let wall = |i: usize| w.walls[i].name.as_str();
+        let _ = writeln!(
+            out,
+            "  experiment funnel_repose (z = 0 is the base surface):"
+        );
+        let _ = writeln!(
+            out,
+            "    base: {base} at z = 0 (walls {})",
+            e.base_walls
+                .iter()
+                .map(|&i| wall(i))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let _ = writeln!(
+            out,
+            "    funnel: outlet radius {} at z = {} (drop height), inlet radius {} at z = {}, \
+             cone {} high{} (wall {})",
+            mm(e.funnel_outlet_radius),
+            mm(e.outlet_z),
+            mm(e.funnel_inlet_radius),
+            mm(e.inlet_z),
+            mm(e.funnel_height),
+            if e.outlet_tube_length > 0.0 {
+                format!(" above a {} outlet tube", mm(e.outlet_tube_length))
+            } else {
+                String::new()
+            },
+            wall(e.funnel_wall)
+        );
+        let _ = writeln!(
+            out,
+            "    gate: disk of radius {} at z = {} (wall {}, opened by the orchestrator)",
+            mm(e.gate_radius),
+            mm(e.outlet_z),
+            wall(e.gate_wall)
+        );
+        let _ = writeln!(
+            out,
+            "    generator: cylinder of radius {} from z = {} to {}, {} pellets at {} per second",
+            mm(e.generator_radius),
+            mm(e.generator_bottom_z),
+            mm(e.generator_bottom_z + e.generator_height),
+            e.count,
+            e.rate
+        );
+        let _ = writeln!(
+            out,
+            "    sink: bodies below z = {}; at rest: kinetic energy < {:e} J/kg and speed < {} m/s, checked every {} s",
+            mm(e.sink_z),
+            e.rest.kinetic_energy_per_mass,
+            e.rest.max_speed,
+            e.rest.check_every
+        );
+        let _ = writeln!(
+            out,
+            "    time limits: fill {} s, discharge {} s, settle {} s (duration {} s)",
+            e.fill_time_limit, e.discharge_time_limit, e.settle_time_limit, case.duration
+        );
+    }
+    // Spheres the factories will add, at the mean spheres per body of their mixes.
+    let inserted: f64 = case
+        .factories
+        .iter()
+        .map(|f| {
+            let spec = f.spec();
+            let total: f64 = spec.shapes.iter().map(|c| c.fraction).sum();
+            let mean: f64 = spec
+                .shapes
+                .iter()
+                .map(|c| c.fraction * w.shapes[c.shape.0 as usize].spheres.len() as f64)
+                .sum::<f64>()
+                / total;
+            spec.count as f64 * mean
+        })
+        .sum();
     let _ = writeln!(
         out,
-        "  estimated memory {:.1} MB",
-        BYTES_PER_SPHERE * w.spheres.len() as f64 / 1e6
+        "  estimated memory {:.1} MB{}",
+        BYTES_PER_SPHERE * (w.spheres.len() as f64 + inserted) / 1e6,
+        if inserted > 0.0 {
+            format!(" (with the {inserted:.0} spheres the factories insert)")
+        } else {
+            String::new()
+        }
     );
     for warning in &case.warnings {
         let _ = writeln!(out, "  warning: {warning}");
     }
     out
+}
+
+fn vector(v: DVec3) -> String {
+    format!("[{:.4}, {:.4}, {:.4}]", v.x, v.y, v.z)
+}
+
+fn side(s: Side) -> &'static str {
+    match s {
+        Side::Inner => "inner",
+        Side::Outer => "outer",
+        Side::Both => "both",
+    }
+}
+
+fn region(r: &Region) -> String {
+    match r {
+        Region::Cylinder {
+            base_centre,
+            axis,
+            radius,
+            length,
+        } => format!(
+            "the cylinder of radius {radius:.4} m and length {length:.4} m from {} m along {}",
+            vector(*base_centre),
+            vector(*axis)
+        ),
+        Region::Box { min, max } => {
+            format!("the box from {} m to {} m", vector(*min), vector(*max))
+        }
+    }
 }

@@ -204,6 +204,9 @@ pub fn execute(case: Case, opts: &RunOptions) -> Result<RunOutcome> {
     let bar = progress_bar(opts.progress, total_steps);
 
     let mut sim = Simulation::new(case.world.clone(), case.settings);
+    // Checked against the world when the case was built.
+    sim.factories = case.factories.clone();
+    sim.sinks = case.sinks.clone();
     let mut sphere_steps = 0.0f64;
     let mut loop_time = Duration::ZERO;
     let (instability, io_result) = pool.install(|| -> (Option<Instability>, Result<()>) {

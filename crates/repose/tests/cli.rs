@@ -53,6 +53,27 @@ fn check_prints_rayleigh_time_and_step() {
 }
 
 #[test]
+fn check_prints_the_expanded_funnel_factories_and_sinks() {
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../repose-case/tests/fixtures/good/funnel_plate.toml")
+        .display()
+        .to_string();
+    let o = repose(&["check", &fixture]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    for fragment in [
+        "wall funnel (cone, radii 0.0300 m to 0.1050 m over 0.1300 m from [0.0000, 0.0000, 0.1250] m",
+        "wall gate (disk, radius 0.0310 m",
+        "factory funnel_repose.generator: 2000 particles (p450, p550), 4000 per second",
+        "sink funnel_repose.below-base",
+        "experiment funnel_repose",
+        "gate: disk of radius 31.0 mm at z = 105.0 mm",
+    ] {
+        assert!(t.contains(fragment), "missing {fragment:?} in\n{t}");
+    }
+}
+
+#[test]
 fn bad_input_exits_2_naming_the_keys() {
     let o = repose(&["check", &case("typo.toml")]);
     assert_eq!(o.status.code(), Some(2));
