@@ -68,7 +68,8 @@ pub enum Base {
 /// When the particles count as at rest: both conditions hold at a check.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RestCriterion {
-    /// The particles' total kinetic energy (translation and rotation) over their total mass is
+    /// The particles' total kinetic energy (translation and rotation) over their total mass,
+    /// `World::kinetic_energy() / World::total_mass()` as for a wall's `Removal::AtRest`, is
     /// below this [J/kg].
     pub kinetic_energy_per_mass: f64,
     /// No particle's centre of mass moves faster than this [m/s].
