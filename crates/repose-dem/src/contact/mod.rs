@@ -215,14 +215,22 @@ pub fn evaluate(
 
 /// Rotates a history vector onto the current tangent plane (normal `n`), keeping its magnitude,
 /// as LAMMPS `pair granular` does: the spring follows the rigid rotation of the contact frame.
+/// When the frame has turned by less than about 1e-3 rad since the last step (the usual case),
+/// the projection alone changes the magnitude by less than 1e-6 of itself and the rescaling, a
+/// square root and a division, is skipped.
 #[inline]
 pub fn rotate_onto_plane(v: DVec3, n: DVec3) -> DVec3 {
-    let len2 = v.length_squared();
-    if len2 == 0.0 {
+    let along = v.dot(n);
+    if along == 0.0 {
         return v;
     }
-    let projected = v - v.dot(n) * n;
-    let p2 = projected.length_squared();
+    let len2 = v.length_squared();
+    let projected = v - along * n;
+    let lost = along * along; // len2 − |projected|²
+    if lost <= 1e-6 * len2 {
+        return projected;
+    }
+    let p2 = len2 - lost;
     if p2 <= 1e-30 * len2 {
         return DVec3::ZERO;
     }
@@ -282,6 +290,15 @@ pub(crate) mod test_support {
 mod tests {
     use super::test_support::*;
     use super::*;
+
+    #[test]
+    fn small_history_rotation_keeps_magnitude_to_1e6() {
+        let n = DVec3::new(0.0, 1e-4, 1.0).normalize();
+        let v = DVec3::new(1.0, 2.0, 0.0);
+        let r = rotate_onto_plane(v, n);
+        assert!((r.length() / v.length() - 1.0).abs() < 1e-6);
+        assert!(r.dot(n).abs() < 1e-15);
+    }
 
     #[test]
     fn history_rotation_keeps_magnitude_and_lies_in_plane() {
