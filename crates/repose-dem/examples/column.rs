@@ -121,6 +121,15 @@ fn main() {
         sim.neighbors.builds,
         threads
     );
+    println!(
+        "memory per sphere: spheres {} B, bodies {} B, neighbour lists {} B (pairs {} of capacity {} x {} B)",
+        sim.world.spheres.memory_bytes() / n,
+        sim.world.bodies.memory_bytes() / n,
+        sim.neighbors.memory_bytes() / n,
+        sim.neighbors.pairs.len(),
+        sim.neighbors.pairs.capacity(),
+        std::mem::size_of::<repose_dem::neighbors::PairContact>()
+    );
     for (name, t) in sim.stage_times.entries() {
         println!("  {name:16} {:6.1} %  {:.3} s", 100.0 * t / dt, t);
     }

@@ -20,12 +20,8 @@ pub struct PairContact {
     pub i: u32,
     /// Sphere index j.
     pub j: u32,
-    /// Effective radius `R* = R_iR_j/(R_i + R_j)`, fixed for the pair [m].
-    pub effective_radius: f64,
     /// Effective mass `m* = m_im_j/(m_i + m_j)` of the two bodies, fixed for the pair [kg].
     pub effective_mass: f64,
-    /// 1 / min(R_i, R_j), for the overlap health check [1/m].
-    pub inverse_min_radius: f64,
     /// History of the contact law.
     pub history: ContactHistory,
     /// Force on i this step [N].
@@ -121,6 +117,22 @@ impl NeighborList {
             .zip(self.reference.par_iter())
             .with_min_len(4096)
             .any(|(p, r)| (*p - *r).length_squared() > limit2)
+    }
+
+    /// Bytes held by the lists and their scratch buffers (capacities, not lengths).
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.pairs.capacity() * size_of::<PairContact>()
+            + self.walls.capacity() * size_of::<WallContact>()
+            + (self.adjacency_offsets.capacity()
+                + self.adjacency.capacity()
+                + self.wall_offsets.capacity()
+                + self.reference_uids.capacity()
+                + self.cell_of.capacity()
+                + self.cell_start.capacity()
+                + self.sorted.capacity())
+                * size_of::<u32>()
+            + (self.reference.capacity() + self.wall_reference.capacity()) * size_of::<DVec3>()
     }
 
     /// Marks the lists stale (spheres were added or removed); the next check rebuilds them.
@@ -221,6 +233,7 @@ impl NeighborList {
         }
         let mut fill = counts.clone();
         self.adjacency.clear();
+        self.adjacency.reserve_exact(2 * self.pairs.len());
         self.adjacency.resize(2 * self.pairs.len(), 0);
         for (k, p) in self.pairs.iter().enumerate() {
             let a = &mut fill[p.i as usize];
@@ -280,6 +293,7 @@ impl NeighborList {
             (x + nx * (y + ny * z)) as u32
         }));
         self.cell_start.clear();
+        self.cell_start.reserve_exact(ncells + 1);
         self.cell_start.resize(ncells + 1, 0);
         for &c in &self.cell_of {
             self.cell_start[c as usize + 1] += 1;
@@ -288,6 +302,7 @@ impl NeighborList {
             self.cell_start[c + 1] += self.cell_start[c];
         }
         self.sorted.clear();
+        self.sorted.reserve_exact(n);
         self.sorted.resize(n, 0);
         {
             let mut fill = self.cell_start.clone();
@@ -339,9 +354,7 @@ impl NeighborList {
                         PairContact {
                             i: i as u32,
                             j,
-                            effective_radius: ri * rj / (ri + rj),
                             effective_mass: mi * mj / (mi + mj),
-                            inverse_min_radius: 1.0 / ri.min(rj),
                             ..Default::default()
                         }
                     }));
@@ -349,7 +362,7 @@ impl NeighborList {
                 out
             })
             .collect();
-        self.pairs.reserve(chunks.iter().map(Vec::len).sum());
+        self.pairs.reserve_exact(chunks.iter().map(Vec::len).sum());
         for c in chunks {
             self.pairs.extend(c);
         }
@@ -390,6 +403,7 @@ impl NeighborList {
             self.walls.extend(c);
         }
         self.wall_offsets.clear();
+        self.wall_offsets.reserve_exact(n + 1);
         self.wall_offsets.resize(n + 1, 0);
         for c in &self.walls {
             self.wall_offsets[c.sphere as usize + 1] += 1;

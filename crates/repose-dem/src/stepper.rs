@@ -96,7 +96,10 @@ pub struct Simulation {
 
 impl Simulation {
     /// Wraps a world; forces are computed before the first step.
-    pub fn new(world: World, settings: StepSettings) -> Self {
+    pub fn new(mut world: World, settings: StepSettings) -> Self {
+        // Stores grown one body at a time hold up to twice their length; the time loop keeps them.
+        world.spheres.shrink_to_fit();
+        world.bodies.shrink_to_fit();
         let nw = world.walls.len();
         Self {
             world,
@@ -119,8 +122,27 @@ impl Simulation {
     /// not added.
     pub fn add_factory(&mut self, mut factory: Factory) -> Result<(), FactoryError> {
         factory.prepare(&self.world)?;
+        // Room for everything it will insert, so the stores do not grow by doubling.
+        let spec = factory.spec();
+        let largest = spec
+            .shapes
+            .iter()
+            .map(|c| self.world.shapes[c.shape.0 as usize].spheres.len())
+            .max()
+            .unwrap_or(1);
+        let pending = spec.count.saturating_sub(factory.report().inserted);
+        self.world.bodies.reserve_exact(pending);
+        self.world.spheres.reserve_exact(pending * largest);
         self.factories.push(factory);
         Ok(())
+    }
+
+    /// Bytes held by the sphere and body stores and the neighbour lists: the memory of the time
+    /// loop (shapes, walls and outputs come on top).
+    pub fn memory_bytes(&self) -> usize {
+        self.world.spheres.memory_bytes()
+            + self.world.bodies.memory_bytes()
+            + self.neighbors.memory_bytes()
     }
 
     /// Tells the stepper that bodies were added to or removed from the world: the neighbour list
@@ -656,7 +678,7 @@ fn pair_contact(world: &World, model: &ContactModel, c: &mut PairContact, dt: f6
     let (li, lj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
     let ci = -n * li;
     let cj = n * lj;
-    let r_eff = c.effective_radius;
+    let r_eff = ri * rj / sum;
     let input = ContactInput {
         overlap,
         normal: n,
@@ -685,5 +707,5 @@ fn pair_contact(world: &World, model: &ContactModel, c: &mut PairContact, dt: f6
     c.force = res.force;
     c.torque_i = ci.cross(res.force) + res.rolling_torque_i;
     c.torque_j = cj.cross(-res.force) + res.rolling_torque_j;
-    overlap * c.inverse_min_radius
+    overlap / ri.min(rj)
 }

@@ -37,7 +37,57 @@ pub struct Spheres {
     pub uid: Vec<u32>,
 }
 
+/// Bytes held by a vector (its capacity).
+fn held<T>(v: &Vec<T>) -> usize {
+    v.capacity() * std::mem::size_of::<T>()
+}
+
 impl Spheres {
+    /// Reserves room for `additional` more entries, exactly (no doubling).
+    pub fn reserve_exact(&mut self, additional: usize) {
+        self.position.reserve_exact(additional);
+        self.velocity.reserve_exact(additional);
+        self.omega.reserve_exact(additional);
+        self.omega_unit.reserve_exact(additional);
+        self.arm.reserve_exact(additional);
+        self.offset.reserve_exact(additional);
+        self.radius.reserve_exact(additional);
+        self.contact_mass.reserve_exact(additional);
+        self.body.reserve_exact(additional);
+        self.material.reserve_exact(additional);
+        self.uid.reserve_exact(additional);
+    }
+
+    /// Releases capacity beyond the length.
+    pub fn shrink_to_fit(&mut self) {
+        self.position.shrink_to_fit();
+        self.velocity.shrink_to_fit();
+        self.omega.shrink_to_fit();
+        self.omega_unit.shrink_to_fit();
+        self.arm.shrink_to_fit();
+        self.offset.shrink_to_fit();
+        self.radius.shrink_to_fit();
+        self.contact_mass.shrink_to_fit();
+        self.body.shrink_to_fit();
+        self.material.shrink_to_fit();
+        self.uid.shrink_to_fit();
+    }
+
+    /// Bytes held by the store.
+    pub fn memory_bytes(&self) -> usize {
+        held(&self.position)
+            + held(&self.velocity)
+            + held(&self.omega)
+            + held(&self.omega_unit)
+            + held(&self.arm)
+            + held(&self.offset)
+            + held(&self.radius)
+            + held(&self.contact_mass)
+            + held(&self.body)
+            + held(&self.material)
+            + held(&self.uid)
+    }
+
     /// Number of spheres.
     pub fn len(&self) -> usize {
         self.position.len()
@@ -86,6 +136,66 @@ pub struct Bodies {
 }
 
 impl Bodies {
+    /// Reserves room for `additional` more entries, exactly (no doubling).
+    pub fn reserve_exact(&mut self, additional: usize) {
+        self.position.reserve_exact(additional);
+        self.velocity.reserve_exact(additional);
+        self.orientation.reserve_exact(additional);
+        self.angular_momentum.reserve_exact(additional);
+        self.omega.reserve_exact(additional);
+        self.mass.reserve_exact(additional);
+        self.inertia.reserve_exact(additional);
+        self.inverse_mass.reserve_exact(additional);
+        self.inverse_inertia.reserve_exact(additional);
+        self.first_sphere.reserve_exact(additional);
+        self.sphere_count.reserve_exact(additional);
+        self.shape.reserve_exact(additional);
+        self.material.reserve_exact(additional);
+        self.id.reserve_exact(additional);
+        self.force.reserve_exact(additional);
+        self.torque.reserve_exact(additional);
+    }
+
+    /// Releases capacity beyond the length.
+    pub fn shrink_to_fit(&mut self) {
+        self.position.shrink_to_fit();
+        self.velocity.shrink_to_fit();
+        self.orientation.shrink_to_fit();
+        self.angular_momentum.shrink_to_fit();
+        self.omega.shrink_to_fit();
+        self.mass.shrink_to_fit();
+        self.inertia.shrink_to_fit();
+        self.inverse_mass.shrink_to_fit();
+        self.inverse_inertia.shrink_to_fit();
+        self.first_sphere.shrink_to_fit();
+        self.sphere_count.shrink_to_fit();
+        self.shape.shrink_to_fit();
+        self.material.shrink_to_fit();
+        self.id.shrink_to_fit();
+        self.force.shrink_to_fit();
+        self.torque.shrink_to_fit();
+    }
+
+    /// Bytes held by the store.
+    pub fn memory_bytes(&self) -> usize {
+        held(&self.position)
+            + held(&self.velocity)
+            + held(&self.orientation)
+            + held(&self.angular_momentum)
+            + held(&self.omega)
+            + held(&self.mass)
+            + held(&self.inertia)
+            + held(&self.inverse_mass)
+            + held(&self.inverse_inertia)
+            + held(&self.first_sphere)
+            + held(&self.sphere_count)
+            + held(&self.shape)
+            + held(&self.material)
+            + held(&self.id)
+            + held(&self.force)
+            + held(&self.torque)
+    }
+
     /// Number of bodies.
     pub fn len(&self) -> usize {
         self.position.len()

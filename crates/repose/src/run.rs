@@ -390,6 +390,7 @@ fn summarize(
         seed: case.seed,
         version: env!("CARGO_PKG_VERSION").into(),
         model: model_summary(&w.model),
+        memory_per_sphere: sim.memory_bytes() as f64 / w.spheres.len().max(1) as f64,
         neighbor_builds: sim.neighbors.builds,
         max_overlap_fraction: sim.max_overlap_fraction,
         kinetic_energy: w.kinetic_energy(),

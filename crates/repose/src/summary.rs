@@ -57,6 +57,9 @@ pub struct Summary {
     /// repose version.
     pub version: String,
     pub model: ModelSummary,
+    /// Memory of the time loop at the end (stores and neighbour lists), per component sphere
+    /// [bytes].
+    pub memory_per_sphere: f64,
     /// Neighbour-list rebuilds.
     pub neighbor_builds: u64,
     /// Largest overlap seen in the last step, as a fraction of the smaller radius [-].
