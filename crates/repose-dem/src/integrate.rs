@@ -22,25 +22,6 @@ pub fn angular_velocity(q: DQuat, inverse_inertia: DVec3, l: DVec3, isotropic: b
     }
 }
 
-/// The unit quaternion of a rotation by `angle` [rad] about the unit `axis`; a Taylor series for
-/// small angles (error below 1e-17 for |angle| < 0.02) avoids the cost of `sin` and `cos`.
-#[inline]
-fn axis_angle(axis: DVec3, angle: f64) -> DQuat {
-    let h = 0.5 * angle;
-    let (s, c) = if h.abs() < 0.01 {
-        let h2 = h * h;
-        (
-            // sin h = h(1 − h²/6(1 − h²/20(1 − h²/42))), cos h = 1 − h²/2(1 − h²/12(1 − h²/30)),
-            // written with reciprocals (a division costs several multiplications).
-            h * (1.0 - h2 * (1.0 / 6.0) * (1.0 - h2 * (1.0 / 20.0) * (1.0 - h2 * (1.0 / 42.0)))),
-            1.0 - h2 * 0.5 * (1.0 - h2 * (1.0 / 12.0) * (1.0 - h2 * (1.0 / 30.0))),
-        )
-    } else {
-        h.sin_cos()
-    };
-    DQuat::from_xyzw(axis.x * s, axis.y * s, axis.z * s, c)
-}
-
 /// Advances orientation `q` over `h` [s] under torque-free motion with angular momentum `l`
 /// (world frame), inverse principal moments `inverse_inertia` [1/(kg·m²)]. Returns the new
 /// orientation.
@@ -68,20 +49,34 @@ pub fn rotate(q: DQuat, inverse_inertia: DVec3, l: DVec3, h: f64, isotropic: boo
     }
     let mut q = q;
     let mut lb = q.conjugate() * l;
+    // One exact rotation about body axis `axis` (0, 1, 2) for time `h`: the body turns by
+    // φ = L_k·h/I_k, so q ← q·(cos φ/2, sin φ/2·e_k) and, in the body frame, L turns by −φ about
+    // e_k. Written out per axis: a quaternion times an axis quaternion and a plane rotation of two
+    // components, instead of general products.
     let sub = |axis: usize, h: f64, q: &mut DQuat, lb: &mut DVec3| {
-        let (i, e) = match axis {
-            0 => (inverse_inertia.x, DVec3::X),
-            1 => (inverse_inertia.y, DVec3::Y),
-            _ => (inverse_inertia.z, DVec3::Z),
+        let (l_k, inv_i) = match axis {
+            0 => (lb.x, inverse_inertia.x),
+            1 => (lb.y, inverse_inertia.y),
+            _ => (lb.z, inverse_inertia.z),
         };
-        let angle = lb.dot(e) * i * h;
-        if angle == 0.0 {
+        let half = 0.5 * l_k * inv_i * h;
+        if half == 0.0 {
             return;
         }
-        let r = axis_angle(e, angle);
-        // The body turns by +angle about its axis; in the body frame L turns by −angle.
-        *q *= r;
-        *lb = r.conjugate() * *lb;
+        let (s, c) = half_angle_sin_cos(half);
+        // sin φ and cos φ from the half angle.
+        let (sin, cos) = (2.0 * s * c, c * c - s * s);
+        let (w, x, y, z) = (q.w, q.x, q.y, q.z);
+        *q = match axis {
+            0 => DQuat::from_xyzw(x * c + w * s, y * c + z * s, z * c - y * s, w * c - x * s),
+            1 => DQuat::from_xyzw(x * c - z * s, y * c + w * s, z * c + x * s, w * c - y * s),
+            _ => DQuat::from_xyzw(x * c + y * s, y * c - x * s, z * c + w * s, w * c - z * s),
+        };
+        *lb = match axis {
+            0 => DVec3::new(lb.x, cos * lb.y + sin * lb.z, cos * lb.z - sin * lb.y),
+            1 => DVec3::new(cos * lb.x - sin * lb.z, lb.y, cos * lb.z + sin * lb.x),
+            _ => DVec3::new(cos * lb.x + sin * lb.y, cos * lb.y - sin * lb.x, lb.z),
+        };
     };
     sub(0, 0.5 * h, &mut q, &mut lb);
     sub(1, 0.5 * h, &mut q, &mut lb);
@@ -89,6 +84,20 @@ pub fn rotate(q: DQuat, inverse_inertia: DVec3, l: DVec3, h: f64, isotropic: boo
     sub(1, 0.5 * h, &mut q, &mut lb);
     sub(0, 0.5 * h, &mut q, &mut lb);
     renormalize(q)
+}
+
+/// `(sin x, cos x)`, by a series for |x| < 0.01 (error below 1e-17) and `sin_cos` above.
+#[inline]
+fn half_angle_sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() < 0.01 {
+        let x2 = x * x;
+        (
+            x * (1.0 - x2 * (1.0 / 6.0) * (1.0 - x2 * (1.0 / 20.0) * (1.0 - x2 * (1.0 / 42.0)))),
+            1.0 - x2 * 0.5 * (1.0 - x2 * (1.0 / 12.0) * (1.0 - x2 * (1.0 / 30.0))),
+        )
+    } else {
+        x.sin_cos()
+    }
 }
 
 /// Brings a quaternion whose norm is 1 to within rounding back to unit norm with one Newton step
@@ -154,12 +163,11 @@ mod tests {
 
     #[test]
     fn small_angle_series_matches_sin_cos() {
-        for angle in [1e-9, 1e-4, 0.005, 0.0199, 0.021, 0.5] {
-            let a = axis_angle(DVec3::Z, angle);
-            let b = DQuat::from_axis_angle(DVec3::Z, angle);
+        for x in [1e-9, 1e-4, 0.005, 0.0099, 0.011, 0.5] {
+            let (s, c) = half_angle_sin_cos(x);
             assert!(
-                (a.z - b.z).abs() < 1e-17 && (a.w - b.w).abs() < 1e-16,
-                "{angle}"
+                (s - x.sin()).abs() < 1e-17 && (c - x.cos()).abs() < 1e-16,
+                "{x}"
             );
         }
     }

@@ -346,11 +346,7 @@ impl NeighborList {
                     }
                     js.sort_unstable();
                     out.extend(js.iter().map(|&j| {
-                        let (rj, mi, mj) = (
-                            s.radius[j as usize],
-                            s.contact_mass[i],
-                            s.contact_mass[j as usize],
-                        );
+                        let (mi, mj) = (s.contact_mass[i], s.contact_mass[j as usize]);
                         PairContact {
                             i: i as u32,
                             j,
