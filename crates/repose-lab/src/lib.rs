@@ -6,15 +6,27 @@
 //! - [`picture`]: a side view of a pile with its measurement, as SVG and PNG.
 //! - [`synthetic`]: cones and flat-topped cones of spheres of known angle, to test against.
 //! - [`fit`]: least-squares lines and sample statistics.
+//! - [`stats`]: sample summaries, confidence intervals, Student's and Welch's t-tests from
+//!   (mean, SD, n).
+//! - [`experimental`]: the paper's stated angles (`data/paper-experiment.toml`), with their
+//!   sources.
+//! - [`calibration`]: noise-aware calibration of one parameter (μ_roll) against a target angle:
+//!   weighted polynomial fit, inversion, Fieller's interval, designs and confirmation.
+//! - [`plots`]: the study's plots (angle against drop height, μ_pw, μ_roll) as SVG and PNG.
 //!
 //! Lengths are in metres and angles in degrees throughout the public API; pictures label their
 //! axes in millimetres.
 
 pub mod angle;
+pub mod calibration;
+mod drawing;
+pub mod experimental;
 pub mod fit;
 pub mod funnel;
 pub mod picture;
 pub mod pile;
+pub mod plots;
+pub mod stats;
 pub mod synthetic;
 
 pub use angle::{AngleError, AngleOfRepose, PileMeasurement};

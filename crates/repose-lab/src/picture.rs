@@ -12,27 +12,24 @@
 //! - the height-and-base triangle, dashed blue: apex (0, h), base corners (±R_base, 0);
 //! - the angles of all three methods written on it, axes in mm.
 //!
-//! Text is rendered with DejaVu Sans, bundled in `assets/` and registered with plotters as the
-//! "sans-serif" family (plotters' font registry is process-global; registering is idempotent).
+//! Text is rendered with the bundled DejaVu Sans (see `drawing`).
 
 use std::fs;
 use std::path::{Path, PathBuf};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::register_font;
 use thiserror::Error;
 
 use crate::angle::silhouette::outline;
 use crate::angle::{Flank, PileMeasurement};
+use crate::drawing;
 use crate::pile::Pile;
 
 /// Width of the pictures [px].
 pub const WIDTH: u32 = 1200;
 /// Height of the pictures [px].
 pub const HEIGHT: u32 = 700;
-
-const FONT: &[u8] = include_bytes!("../../../assets/DejaVuSans.ttf");
 
 /// Why a picture could not be made.
 #[derive(Debug, Error)]
@@ -103,20 +100,11 @@ pub fn side_view_png(
         draw(&root, pile, measurement, title).map_err(draw_error)?;
         root.present().map_err(draw_error)?;
     }
-    let mut bytes = Vec::new();
-    {
-        let mut encoder = png::Encoder::new(&mut bytes, WIDTH, HEIGHT);
-        encoder.set_color(png::ColorType::Rgb);
-        encoder.set_depth(png::BitDepth::Eight);
-        let mut writer = encoder.write_header()?;
-        writer.write_image_data(&rgb)?;
-        writer.finish()?;
-    }
-    Ok(bytes)
+    Ok(drawing::encode_png(&rgb, WIDTH, HEIGHT)?)
 }
 
 fn register_fonts() -> Result<(), PictureError> {
-    register_font("sans-serif", FontStyle::Normal, FONT).map_err(|_| PictureError::Font)
+    drawing::register_fonts().map_err(|()| PictureError::Font)
 }
 
 fn draw_error(error: impl std::fmt::Display) -> PictureError {

@@ -1,0 +1,205 @@
+//! The study plots: files written, PNGs decode at the requested size, SVGs carry the axis labels
+//! and legends. Set REPOSE_KEEP_PICTURES to keep the files and print where they are.
+
+use std::fs::File;
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+
+use repose_lab::calibration::{CalibrationOptions, Target, Trial, calibrate, propose_design};
+use repose_lab::experimental::{Base, ExperimentalData};
+use repose_lab::plots::{PlotError, PlotSpec, Point, Series, palette, plot_png, write_plot};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("repose-lab-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn paper_data() -> ExperimentalData {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/paper-experiment.toml");
+    ExperimentalData::load(&path).unwrap()
+}
+
+/// Writes `spec` into `dir` as `name`.svg/.png and checks both files.
+fn check(spec: &PlotSpec, dir: &Path, name: &str, must_contain: &[&str]) {
+    let (svg_path, png_path) = (
+        dir.join(format!("{name}.svg")),
+        dir.join(format!("{name}.png")),
+    );
+    write_plot(spec, &svg_path, &png_path).unwrap();
+    let svg = std::fs::read_to_string(&svg_path).unwrap();
+    assert!(svg.starts_with("<svg"), "{}", &svg[..40.min(svg.len())]);
+    for text in [
+        spec.x_label.as_str(),
+        spec.y_label.as_str(),
+        spec.title.as_str(),
+    ]
+    .iter()
+    .chain(must_contain)
+    {
+        // The SVG backend escapes nothing in these labels but may not hold them verbatim if
+        // they had XML specials; ours have none.
+        assert!(svg.contains(text), "{name}.svg lacks '{text}'");
+    }
+    let decoder = png::Decoder::new(BufReader::new(File::open(&png_path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    assert_eq!(
+        (reader.info().width, reader.info().height),
+        (spec.width, spec.height)
+    );
+    let mut pixels = vec![0; reader.output_buffer_size().unwrap()];
+    reader.next_frame(&mut pixels).unwrap();
+    assert!(pixels.iter().any(|&p| p < 100), "{name}.png is blank");
+}
+
+/// Deterministic scatter for the made-up simulation points (not a simulation result).
+fn wobble(i: usize) -> f64 {
+    [0.3, -0.4, 0.1, 0.5, -0.2, -0.5, 0.2, 0.0][i % 8]
+}
+
+#[test]
+fn study_plots_are_written_and_read_well() {
+    let dir = temp_dir("plots");
+    let data = paper_data();
+
+    // (a) Angle against drop height, both bases (the paper's Figures 5, 6, 9). The simulation
+    // points are illustrative numbers, not runs.
+    let heights = [60.0, 75.0, 90.0, 105.0, 120.0, 135.0, 150.0];
+    let metal: Vec<Point> = heights
+        .iter()
+        .enumerate()
+        .map(|(i, &h)| {
+            Point::new(h, 23.0 + 6.0 * (-(h - 60.0) / 25.0).exp() + wobble(i)).with_sd(0.9, 5)
+        })
+        .collect();
+    let pellet: Vec<Point> = heights[3..]
+        .iter()
+        .enumerate()
+        .map(|(i, &h)| {
+            Point::new(h, 33.0 + 2.0 * (-(h - 105.0) / 25.0).exp() + wobble(i)).with_sd(1.1, 5)
+        })
+        .collect();
+    let mut spec = PlotSpec::drop_height(
+        "Angle of repose against drop height",
+        vec![
+            Series::simulation(
+                "simulation, metal base (mean ± SD, n = 5)",
+                metal,
+                palette::BLUE,
+            ),
+            Series::simulation(
+                "simulation, pellet base (mean ± SD, n = 5)",
+                pellet,
+                palette::GREEN,
+            ),
+            Series::paper_experiment(&data, Base::Metal, palette::RED),
+        ],
+    );
+    spec.subtitle =
+        Some("μ_pw = 0.2, μ_roll = 0.02; experiment: the paper's text (§3.1, §3.2)".into());
+    let experiment = &spec.series[2];
+    assert_eq!(
+        experiment.points.len(),
+        3,
+        "105 mm stated, 135 and 150 mm 'about'"
+    );
+    assert!(experiment.points[1].is_approximate() && !experiment.points[0].is_approximate());
+    check(
+        &spec,
+        &dir,
+        "drop-height",
+        &["experiment, metal base", "about"],
+    );
+
+    // (b) Angle against μ_pw (Figure 7): illustrative points.
+    let mu_pw = [0.1, 0.2, 0.3, 0.4, 0.5];
+    let points: Vec<Point> = mu_pw
+        .iter()
+        .enumerate()
+        .map(|(i, &m)| {
+            Point::new(m, 18.0 + 10.0 * (1.0 - (-m / 0.15f64).exp()) + wobble(i)).with_sd(0.9, 5)
+        })
+        .collect();
+    let mut spec = PlotSpec::sliding_friction_wall(
+        "Angle of repose against particle–wall friction, metal base, H = 105 mm",
+        vec![Series::simulation(
+            "simulation (mean ± SD, n = 5)",
+            points,
+            palette::BLUE,
+        )],
+    );
+    spec.label_points_with_n();
+    check(&spec, &dir, "sliding-friction-wall", &["μ_pw", "n = 5"]);
+
+    // (c) Angle against μ_roll with the calibration (Figure 8), on a synthetic linear response
+    // 20.1 + 196 μ (the paper's 20.1° → 29.9°, §3.2) with fixed scatter.
+    let design = propose_design(0.0..=0.05, 6, 5).unwrap();
+    let trials: Vec<Trial> = design
+        .runs()
+        .into_iter()
+        .enumerate()
+        .map(|(i, x)| Trial::new(x, 20.1 + 196.0 * x + 1.6 * wobble(i * 3 + i / 5)))
+        .collect();
+    let calibration =
+        calibrate(&trials, Target::Value(23.7), &CalibrationOptions::default()).unwrap();
+    let means: Vec<Point> = design
+        .points
+        .iter()
+        .map(|p| {
+            let ys: Vec<f64> = trials.iter().filter(|t| t.x == p.x).map(|t| t.y).collect();
+            let s = repose_lab::stats::Sample::of(&ys).unwrap();
+            Point::new(p.x, s.mean).with_sd(s.sd, s.n)
+        })
+        .collect();
+    let mut spec = PlotSpec::rolling_friction(
+        "Calibrating the rolling friction, metal base, H = 105 mm",
+        vec![Series::simulation(
+            "runs (mean ± SD, n = 5)",
+            means,
+            palette::BLUE,
+        )],
+        &calibration,
+    )
+    .unwrap();
+    spec.subtitle = Some(format!(
+        "synthetic response 20.1° + 196 μ_roll, target 23.7° (§3.2); {} runs",
+        calibration.observations
+    ));
+    check(
+        &spec,
+        &dir,
+        "rolling-friction",
+        &["target 23.7°", "Fieller", "estimate μ_roll"],
+    );
+
+    if std::env::var_os("REPOSE_KEEP_PICTURES").is_none() {
+        std::fs::remove_dir_all(&dir).unwrap();
+    } else {
+        println!("plots in {}", dir.display());
+    }
+}
+
+#[test]
+fn refuses_what_it_cannot_draw() {
+    let empty = PlotSpec::drop_height("nothing", vec![]);
+    assert!(matches!(plot_png(&empty), Err(PlotError::InvalidData(_))));
+    let nan = PlotSpec::drop_height(
+        "NaN",
+        vec![Series::simulation(
+            "s",
+            vec![Point::new(1.0, f64::NAN)],
+            palette::BLUE,
+        )],
+    );
+    assert!(matches!(plot_png(&nan), Err(PlotError::InvalidData(_))));
+    let mut tiny = PlotSpec::drop_height(
+        "tiny",
+        vec![Series::simulation(
+            "s",
+            vec![Point::new(1.0, 2.0)],
+            palette::BLUE,
+        )],
+    );
+    tiny.width = 10;
+    assert!(matches!(plot_png(&tiny), Err(PlotError::InvalidData(_))));
+}
