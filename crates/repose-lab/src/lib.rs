@@ -18,6 +18,7 @@
 //! axes in millimetres.
 
 pub mod angle;
+pub mod bulk;
 pub mod calibration;
 mod drawing;
 pub mod experimental;
