@@ -202,7 +202,13 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
     let dt = case.settings.time_step;
     // Enough steps to reach the duration (a step is not split to land on it exactly).
     let total_steps = (duration / dt - 1e-9).ceil().max(1.0) as u64;
-    let bar = progress_bar(opts.progress, total_steps);
+    // An experiment ends on detected events, so its length is unknown: a spinner with the phase,
+    // the simulated time and the speed instead of a bar with a misleading ETA.
+    let bar = if case.experiment.is_some() {
+        spinner(opts.progress)
+    } else {
+        progress_bar(opts.progress, total_steps)
+    };
 
     let world = std::mem::replace(
         &mut case.world,
@@ -348,6 +354,18 @@ fn outputs_initial(
     sim: &Simulation,
 ) -> Result<()> {
     after_step(sim, "", 0.0, Duration::ZERO)
+}
+
+fn spinner(enabled: bool) -> ProgressBar {
+    if !enabled {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+    );
+    bar
 }
 
 fn progress_bar(enabled: bool, total: u64) -> ProgressBar {
