@@ -20,6 +20,31 @@ pub enum Command {
     /// Validate a case file and print what it derives (Rayleigh time, time step, counts, memory)
     /// without running it.
     Check(CheckArgs),
+    /// Run a study: a grid of parameter values with repeats, statistics per point, t-tests
+    /// against the experiment, a plot and an HTML report. Resumes an interrupted sweep.
+    Sweep(StudyArgs),
+    /// Calibrate one parameter against a target response: a design with repeats, a fit, its
+    /// inversion with a confidence interval, a confirmation at the estimate and the validation.
+    Calibrate(StudyArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct StudyArgs {
+    /// The study file (TOML; docs/studies.md).
+    pub study: PathBuf,
+    /// Output folder [default: beside the study file, NAME.study/ for sweep, NAME.calibration/
+    /// for calibrate].
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+    /// Runs at once, each on one thread [default: the study file's jobs, else all cores].
+    #[arg(long, short = 'j')]
+    pub jobs: Option<usize>,
+    /// List the runs, what is already finished and an estimate of the cost; run nothing.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// No progress bar or per-run lines (errors still go to standard error).
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 #[derive(Debug, clap::Args)]

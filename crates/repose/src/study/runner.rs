@@ -1,0 +1,430 @@
+//! Running a batch of runs: several at once, each on one thread, each into its own folder,
+//! written atomically, so that an interrupted study resumes where it stopped.
+//!
+//! A run executes into `runs/.tmp-ID/`; once its `summary.json` is written the study adds
+//! `point.json` (the point's parameter values and the seed) and renames the folder to `runs/ID/`.
+//! A folder named `ID` is therefore always complete. On a new start, leftover `.tmp-*` folders
+//! are removed, and a final folder whose `summary.json` reads and whose `point.json` matches the
+//! plan is taken as done and not run again.
+
+use std::fs;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use super::file::display_value;
+use super::plan::{BaseCase, Point, Run};
+use crate::output::write_json_atomic;
+use crate::run::{RunOptions, execute};
+
+/// What became of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunStatus {
+    /// Completed with a response
+    Ok,
+    /// Completed, but its summary has no response (e.g. the pile could not be measured)
+    NoResponse,
+    /// Went unstable
+    Unstable,
+    /// Could not run (an error, not a result)
+    Failed,
+}
+
+impl RunStatus {
+    /// The word in runs.csv.
+    pub fn word(self) -> &'static str {
+        match self {
+            RunStatus::Ok => "ok",
+            RunStatus::NoResponse => "no response",
+            RunStatus::Unstable => "unstable",
+            RunStatus::Failed => "failed",
+        }
+    }
+}
+
+/// One run's result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunResult {
+    /// The run.
+    pub run: Run,
+    /// What became of it.
+    pub status: RunStatus,
+    /// The summary's status, or the error.
+    pub detail: String,
+    /// The response, for an `Ok` run.
+    pub response: Option<f64>,
+    /// Wall time of the run [s].
+    pub wall_time: f64,
+    /// repose version that ran it.
+    pub version: String,
+    /// Whether it was found done and not run again.
+    pub reused: bool,
+}
+
+/// How to run a batch.
+pub struct BatchOptions<'a> {
+    /// The `runs/` folder.
+    pub runs_dir: PathBuf,
+    /// Runs at once.
+    pub jobs: usize,
+    /// Show a progress bar (on a terminal) or a line per run (otherwise).
+    pub progress: bool,
+    /// Key path of the response in summary.json.
+    pub response: &'a str,
+    /// Replace (instead of refusing) a finished run whose point.json no longer matches the plan:
+    /// for runs at a value computed from other runs (the calibrated estimate).
+    pub replace_stale: bool,
+    /// The study's label, for messages.
+    pub label: &'a str,
+}
+
+/// The number at `path` (dotted keys, `[i]` for array entries) in a JSON value.
+pub fn json_number(value: &serde_json::Value, path: &str) -> Option<f64> {
+    let mut v = value;
+    for part in path.split('.') {
+        let (key, index) = match part.find('[') {
+            Some(i) => (&part[..i], part[i + 1..].strip_suffix(']')),
+            None => (part, None),
+        };
+        if !key.is_empty() {
+            v = v.get(key)?;
+        }
+        if let Some(i) = index {
+            v = v.get(i.trim().parse::<usize>().ok()?)?;
+        }
+    }
+    v.as_f64().filter(|x| x.is_finite())
+}
+
+/// `point.json` of a run: the stage, the point's values, the seed.
+pub fn point_json(point: &Point, run: &Run) -> serde_json::Value {
+    let values: serde_json::Map<String, serde_json::Value> = point
+        .values
+        .iter()
+        .map(|(n, v)| (n.clone(), toml_to_json(v)))
+        .collect();
+    serde_json::json!({
+        "run": run.id,
+        "stage": point.stage,
+        "point": point.index,
+        "repeat": run.repeat,
+        "seed": run.seed,
+        "parameters": values,
+        "settings": point.patches.iter()
+            .map(|(k, v)| serde_json::json!({ "path": k.text(), "value": toml_to_json(v) }))
+            .collect::<Vec<_>>(),
+    })
+}
+
+/// A TOML value as JSON.
+pub fn toml_to_json(v: &toml::Value) -> serde_json::Value {
+    match v {
+        toml::Value::String(s) => serde_json::json!(s),
+        toml::Value::Integer(i) => serde_json::json!(i),
+        toml::Value::Float(f) => serde_json::json!(f),
+        toml::Value::Boolean(b) => serde_json::json!(b),
+        toml::Value::Datetime(d) => serde_json::json!(d.to_string()),
+        toml::Value::Array(a) => serde_json::Value::Array(a.iter().map(toml_to_json).collect()),
+        toml::Value::Table(t) => serde_json::Value::Object(
+            t.iter().map(|(k, v)| (k.clone(), toml_to_json(v))).collect(),
+        ),
+    }
+}
+
+/// The result a run's summary gives.
+fn result_of(run: &Run, summary: &serde_json::Value, response: &str, reused: bool) -> RunResult {
+    let status_text = summary["status"].as_str().unwrap_or("").to_string();
+    let value = json_number(summary, response);
+    let status = if status_text.starts_with("unstable") {
+        RunStatus::Unstable
+    } else if value.is_some() && status_text.starts_with("completed") {
+        RunStatus::Ok
+    } else {
+        RunStatus::NoResponse
+    };
+    let detail = if status == RunStatus::NoResponse && value.is_none() {
+        format!("{status_text}; summary.json has no number at {response}")
+    } else {
+        status_text
+    };
+    RunResult {
+        run: run.clone(),
+        status,
+        detail,
+        response: if status == RunStatus::Ok { value } else { None },
+        wall_time: summary["wall_time"].as_f64().unwrap_or(0.0),
+        version: summary["version"].as_str().unwrap_or("").to_string(),
+        reused,
+    }
+}
+
+fn read_json(path: &Path) -> Option<serde_json::Value> {
+    serde_json::from_str(&fs::read_to_string(path).ok()?).ok()
+}
+
+/// The runs found finished in `runs_dir` (by index into `runs`), after removing leftovers.
+fn finished(
+    runs: &[Run],
+    points: &[Point],
+    opts: &BatchOptions<'_>,
+) -> Result<Vec<Option<RunResult>>> {
+    let dir = &opts.runs_dir;
+    fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    for entry in fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+        let entry = entry?;
+        if entry.file_name().to_string_lossy().starts_with(".tmp-") {
+            fs::remove_dir_all(entry.path())
+                .with_context(|| format!("removing {}", entry.path().display()))?;
+        }
+    }
+    let mut done = Vec::with_capacity(runs.len());
+    for run in runs {
+        let folder = dir.join(&run.id);
+        if !folder.exists() {
+            done.push(None);
+            continue;
+        }
+        let summary = read_json(&folder.join("summary.json"));
+        let planned = point_json(&points[run.point], run);
+        let recorded = read_json(&folder.join("point.json"));
+        match (summary, recorded) {
+            (Some(summary), Some(recorded)) if recorded == planned => {
+                done.push(Some(result_of(run, &summary, opts.response, true)));
+            }
+            (Some(_), Some(recorded)) if !opts.replace_stale => {
+                bail!(
+                    "{}: {} was run for another study: its point.json says {} where the study now \
+                     plans {}; use another --out folder, or delete {} to run the study afresh",
+                    opts.label,
+                    folder.display(),
+                    recorded["parameters"],
+                    planned["parameters"],
+                    dir.display()
+                );
+            }
+            _ => {
+                // Unreadable, incomplete or stale: run it again.
+                fs::remove_dir_all(&folder)
+                    .with_context(|| format!("removing {}", folder.display()))?;
+                done.push(None);
+            }
+        }
+    }
+    Ok(done)
+}
+
+/// Runs every run of `runs` that is not finished yet, `opts.jobs` at a time; `on_result` is
+/// called (under a lock) after each run with every result so far. Returns the results in the
+/// order of `runs`.
+pub fn run_batch(
+    base: &BaseCase,
+    points: &[Point],
+    runs: &[Run],
+    opts: &BatchOptions<'_>,
+    on_result: &(dyn Fn(&[Option<RunResult>]) + Sync),
+) -> Result<Vec<RunResult>> {
+    let results = finished(runs, points, opts)?;
+    let todo: Vec<usize> = (0..runs.len()).filter(|&i| results[i].is_none()).collect();
+    let total = todo.len();
+    let results = Mutex::new(results);
+    let terminal = opts.progress && std::io::stderr().is_terminal();
+    let bar = if terminal {
+        let bar = ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr());
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} runs, ETA {eta}  {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        bar
+    } else {
+        ProgressBar::hidden()
+    };
+    let reused = runs.len() - total;
+    if opts.progress && !terminal && total > 0 {
+        eprintln!(
+            "{} run(s) to do, {} already finished, {} at a time",
+            total,
+            reused,
+            opts.jobs.min(total)
+        );
+    }
+    let next = AtomicUsize::new(0);
+    let running = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let failed = AtomicUsize::new(0);
+    let started = Instant::now();
+    let message = |bar: &ProgressBar| {
+        bar.set_message(format!(
+            "{} running, {} not ok",
+            running.load(Ordering::SeqCst),
+            failed.load(Ordering::SeqCst)
+        ));
+    };
+    message(&bar);
+    let worker = || {
+        loop {
+            let k = next.fetch_add(1, Ordering::SeqCst);
+            let Some(&i) = todo.get(k) else { break };
+            running.fetch_add(1, Ordering::SeqCst);
+            message(&bar);
+            let result = run_one(base, &points[runs[i].point], &runs[i], opts);
+            running.fetch_sub(1, Ordering::SeqCst);
+            if result.status != RunStatus::Ok {
+                failed.fetch_add(1, Ordering::SeqCst);
+            }
+            let n = done.fetch_add(1, Ordering::SeqCst) + 1;
+            if opts.progress && !terminal {
+                let elapsed = started.elapsed().as_secs_f64();
+                let eta = elapsed / n as f64 * (total - n) as f64;
+                eprintln!(
+                    "[{n}/{total}] {} {}{} in {:.1} s; ETA {}",
+                    result.run.id,
+                    result.status.word(),
+                    result
+                        .response
+                        .map_or(String::new(), |v| format!(" ({} = {})", opts.response, super::report::sig(v))),
+                    result.wall_time,
+                    super::plan::duration_words(eta)
+                );
+            }
+            let mut all = results.lock().unwrap_or_else(|e| e.into_inner());
+            all[i] = Some(result);
+            on_result(&all);
+            drop(all);
+            bar.inc(1);
+            message(&bar);
+        }
+    };
+    std::thread::scope(|s| {
+        for _ in 0..opts.jobs.clamp(1, total.max(1)) {
+            s.spawn(&worker);
+        }
+    });
+    bar.finish_and_clear();
+    let results = results.into_inner().unwrap_or_else(|e| e.into_inner());
+    Ok(results
+        .into_iter()
+        .zip(runs)
+        .map(|(r, run)| {
+            r.unwrap_or_else(|| RunResult {
+                run: run.clone(),
+                status: RunStatus::Failed,
+                detail: "not run".into(),
+                response: None,
+                wall_time: 0.0,
+                version: String::new(),
+                reused: false,
+            })
+        })
+        .collect())
+}
+
+/// Runs one run into its temporary folder and renames it once complete.
+fn run_one(base: &BaseCase, point: &Point, run: &Run, opts: &BatchOptions<'_>) -> RunResult {
+    let started = Instant::now();
+    let fail = |detail: String| RunResult {
+        run: run.clone(),
+        status: RunStatus::Failed,
+        detail,
+        response: None,
+        wall_time: started.elapsed().as_secs_f64(),
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        reused: false,
+    };
+    let case = match base.build(point, run.seed, &run.id, opts.label, "run") {
+        Ok((case, _)) => case,
+        Err(e) => return fail(format!("the case cannot run: {e}")),
+    };
+    let tmp = opts.runs_dir.join(format!(".tmp-{}", run.id));
+    let final_dir = opts.runs_dir.join(&run.id);
+    let _ = fs::remove_dir_all(&tmp);
+    let run_opts = RunOptions {
+        out_dir: tmp.clone(),
+        threads: 1,
+        progress: false,
+        export_geometry: false,
+    };
+    let outcome =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| execute(case, &run_opts)));
+    let outcome = match outcome {
+        Ok(Ok(outcome)) => outcome,
+        Ok(Err(e)) => return fail(format!("{e:#}")),
+        Err(_) => return fail("the run panicked (a bug: please report it)".into()),
+    };
+    let summary = match serde_json::to_value(&outcome.summary) {
+        Ok(s) => s,
+        Err(e) => return fail(format!("encoding the summary: {e}")),
+    };
+    if let Err(e) = write_json_atomic(tmp.join("point.json"), &point_json(point, run)) {
+        return fail(format!("writing point.json: {e}"));
+    }
+    if let Err(e) = fs::rename(&tmp, &final_dir) {
+        return fail(format!(
+            "renaming {} to {}: {e}",
+            tmp.display(),
+            final_dir.display()
+        ));
+    }
+    result_of(run, &summary, opts.response, false)
+}
+
+/// `name = value; ...` of a point, for CSV cells.
+pub fn values_cells(point: &Point) -> Vec<String> {
+    point.values.iter().map(|(_, v)| display_value(v)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_numbers_by_path() {
+        let v = serde_json::json!({
+            "angle_of_repose_deg": 23.5,
+            "kinetic_energy": 1e-3,
+            "walls": [{ "force": [0.0, 0.0, 2.5] }],
+            "experiment": { "methods": { "surface_fit": { "angle_deg": 22.0 } } },
+            "missing": null,
+        });
+        assert_eq!(json_number(&v, "angle_of_repose_deg"), Some(23.5));
+        assert_eq!(json_number(&v, "walls[0].force[2]"), Some(2.5));
+        assert_eq!(
+            json_number(&v, "experiment.methods.surface_fit.angle_deg"),
+            Some(22.0)
+        );
+        assert_eq!(json_number(&v, "missing"), None);
+        assert_eq!(json_number(&v, "nothing.here"), None);
+    }
+
+    #[test]
+    fn classifies_runs_by_their_summary() {
+        let run = Run {
+            id: "p000-r00".into(),
+            point: 0,
+            repeat: 0,
+            seed: 1,
+        };
+        let ok = serde_json::json!({"status": "completed", "angle_of_repose_deg": 24.0, "wall_time": 3.0});
+        let r = result_of(&run, &ok, "angle_of_repose_deg", false);
+        assert_eq!((r.status, r.response), (RunStatus::Ok, Some(24.0)));
+        let limit = serde_json::json!({"status": "completed (the settle phase ended on its time limit, not at rest)", "angle_of_repose_deg": 24.0});
+        assert_eq!(
+            result_of(&run, &limit, "angle_of_repose_deg", false).status,
+            RunStatus::Ok
+        );
+        let none = serde_json::json!({"status": "pile reached the funnel outlet", "angle_of_repose_deg": null});
+        let r = result_of(&run, &none, "angle_of_repose_deg", false);
+        assert_eq!((r.status, r.response), (RunStatus::NoResponse, None));
+        let unstable = serde_json::json!({"status": "unstable: NaN", "kinetic_energy": 1.0});
+        assert_eq!(
+            result_of(&run, &unstable, "kinetic_energy", false).status,
+            RunStatus::Unstable
+        );
+    }
+}

@@ -1,0 +1,477 @@
+//! Contract tests of `repose sweep` and `repose calibrate` on a tiny case (one ball dropped on a
+//! plate, tens of milliseconds simulated): the outputs, resuming an interrupted sweep without
+//! repeating or losing runs, the dry run (also of the paper's study), bad study files (exit 2),
+//! a calibration end to end, and the HTML report in headless Chromium.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant, SystemTime};
+
+fn repose(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_repose"))
+        .args(args)
+        .output()
+        .expect("the repose binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("repose-study-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn ball_case() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/cases/study-ball.toml")
+        .display()
+        .to_string()
+}
+
+/// A study of the ball case: restitution against the final kinetic energy.
+fn study_file(dir: &Path, body: &str) -> PathBuf {
+    let path = dir.join("tiny.toml");
+    let text = format!(
+        "[study]\nname = \"tiny\"\nbase_case = '{}'\nresponse = \"kinetic_energy\"\n{body}",
+        ball_case()
+    );
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+const SWEEP: &str = r#"repeats = 2
+seed = 10
+[[study.parameters]]
+name = "e_pw"
+path = "interactions[steel,glass].restitution"
+values = [0.5, 0.9]
+[[study.experiment]]
+x = 0.9
+mean = 1e-4
+sd = 2e-5
+n = 6
+"#;
+
+fn read_csv(path: &Path) -> Vec<BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    lines
+        .map(|l| {
+            // The tiny studies' cells hold no commas (details may, but they come last).
+            header
+                .iter()
+                .cloned()
+                .zip(l.splitn(header.len(), ',').map(str::to_string))
+                .collect()
+        })
+        .collect()
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn sweep_of_a_tiny_case_writes_every_output() {
+    let dir = temp("sweep");
+    let study = study_file(&dir, SWEEP);
+    let out = dir.join("out");
+    let o = repose(&[
+        "sweep",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--jobs",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("report:"), "{}", text(&o));
+    let runs = read_csv(&out.join("runs.csv"));
+    assert_eq!(runs.len(), 4);
+    let ids: Vec<&str> = runs.iter().map(|r| r["run"].as_str()).collect();
+    assert_eq!(ids, ["p000-r00", "p000-r01", "p001-r00", "p001-r01"]);
+    let seeds: Vec<&str> = runs.iter().map(|r| r["seed"].as_str()).collect();
+    assert_eq!(seeds, ["10", "11", "1010", "1011"]);
+    for r in &runs {
+        assert_eq!(r["status"], "ok", "{r:?}");
+        let folder = out.join("runs").join(&r["run"]);
+        for f in ["case.resolved.toml", "summary.json", "point.json"] {
+            assert!(folder.join(f).exists(), "{} lacks {f}", folder.display());
+        }
+        let point = json(&folder.join("point.json"));
+        assert_eq!(point["seed"].as_u64().unwrap().to_string(), r["seed"]);
+        let resolved = std::fs::read_to_string(folder.join("case.resolved.toml")).unwrap();
+        assert!(resolved.contains(&format!("seed = {}", r["seed"])), "{resolved}");
+        assert!(r["response"].parse::<f64>().unwrap() > 0.0);
+    }
+    assert_eq!(runs[0]["e_pw"], "0.5");
+    // The restitution reaches the case: a livelier ball keeps more energy.
+    let ke = |i: usize| runs[i]["response"].parse::<f64>().unwrap();
+    assert!(ke(2) > ke(0), "{} vs {}", ke(2), ke(0));
+    let points = read_csv(&out.join("points.csv"));
+    assert_eq!(points.len(), 2);
+    assert_eq!(points[1]["n"], "2");
+    assert_eq!(points[1]["experiment_mean"], "0.0001");
+    assert_eq!(points[0]["experiment_mean"], "");
+    let s = json(&out.join("study.json"));
+    assert_eq!(s["runs"]["ok"], 4);
+    assert_eq!(s["runs"]["executed"], 4);
+    assert_eq!(s["points"][1]["experiment"]["n"], 6);
+    for f in ["plot.svg", "plot.png", "report.html"] {
+        assert!(out.join(f).exists(), "no {f}");
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.starts_with("<!DOCTYPE html>"));
+    for fragment in ["<svg", "<table", "p001-r01", "Student", "Welch", "seed", "wall time"] {
+        assert!(html.contains(fragment), "report lacks {fragment}");
+    }
+    assert!(!html.contains("src=\"http"), "the report is self-contained");
+    // A second invocation runs nothing again.
+    let o = repose(&["sweep", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(json(&out.join("study.json"))["runs"]["executed"], 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn interrupted_sweep_resumes_without_repeating_or_losing_runs() {
+    let dir = temp("resume");
+    // 12 runs of a longer drop, one at a time, so that the sweep can be killed midway.
+    let study = study_file(
+        &dir,
+        r#"repeats = 4
+jobs = 1
+[study.set]
+"simulation.duration" = 12.0
+[[study.parameters]]
+path = "interactions[glass,steel].restitution"
+values = [0.5, 0.7, 0.9]
+name = "e"
+"#,
+    );
+    let out = dir.join("out");
+    let runs_dir = out.join("runs");
+    let finals = || -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(&runs_dir)
+            .map(|d| {
+                d.filter_map(|e| e.ok())
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .filter(|n| !n.starts_with('.'))
+                    .collect()
+            })
+            .unwrap_or_default();
+        v.sort();
+        v
+    };
+    let mut child = Command::new(env!("CARGO_BIN_EXE_repose"))
+        .args(["sweep", study.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while finals().len() < 3 && started.elapsed() < Duration::from_secs(120) {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().ok();
+    child.wait().unwrap();
+    let before = finals();
+    assert!(!before.is_empty(), "no run finished before the kill");
+    let interrupted = before.len() < 12;
+    println!(
+        "killed with {} of 12 runs finished{}",
+        before.len(),
+        if interrupted { "" } else { " (the sweep had already ended)" }
+    );
+    let mtime = |id: &str| -> SystemTime {
+        std::fs::metadata(runs_dir.join(id).join("summary.json"))
+            .unwrap()
+            .modified()
+            .unwrap()
+    };
+    let times: Vec<SystemTime> = before.iter().map(|id| mtime(id)).collect();
+    // Every final folder is complete.
+    for id in &before {
+        assert!(runs_dir.join(id).join("point.json").exists(), "{id}");
+    }
+
+    let o = repose(&["sweep", study.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let after = finals();
+    assert_eq!(after.len(), 12, "{after:?}");
+    for (id, t) in before.iter().zip(&times) {
+        assert_eq!(mtime(id), *t, "{id} was run again");
+    }
+    // No temporary folders are left, and every run is in runs.csv once.
+    let leftovers: Vec<String> = std::fs::read_dir(&runs_dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    let rows = read_csv(&out.join("runs.csv"));
+    let mut ids: Vec<&str> = rows.iter().map(|r| r["run"].as_str()).collect();
+    ids.sort();
+    ids.dedup();
+    assert_eq!(ids.len(), 12);
+    assert_eq!(rows.len(), 12);
+    assert!(rows.iter().all(|r| r["status"] == "ok"), "{rows:?}");
+    let reused = rows.iter().filter(|r| r["reused"] == "true").count();
+    assert_eq!(reused, before.len());
+    let s = json(&out.join("study.json"));
+    assert_eq!(s["runs"]["executed"], 12 - before.len());
+    assert_eq!(s["runs"]["reused"], before.len());
+    // Each point has all four of its runs in the statistics.
+    for p in s["points"].as_array().unwrap() {
+        assert_eq!(p["n"], 4, "{p}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn dry_run_lists_the_runs_and_their_cost() {
+    let dir = temp("dry");
+    let study = study_file(&dir, &format!("run_time = \"2 s\"\n{SWEEP}"));
+    let out = dir.join("out");
+    let o = repose(&[
+        "sweep",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--dry-run",
+        "-j",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    for fragment in [
+        "p000-r00",
+        "p001-r01",
+        "seed 1011",
+        "e_pw = 0.9",
+        "4 run(s)",
+        "run_time in the study file",
+        "about 4 s of wall time",
+        "nothing was run",
+    ] {
+        assert!(t.contains(fragment), "missing {fragment:?} in\n{t}");
+    }
+    assert!(!out.exists(), "a dry run writes nothing");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn dry_run_of_the_paper_study() {
+    let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../studies/paper.toml");
+    let out = temp("paper");
+    let o = repose(&[
+        "sweep",
+        paper.to_str().unwrap(),
+        "--dry-run",
+        "--out",
+        out.join("x").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    for fragment in [
+        "μ_pw = 0.1",
+        "p003-r04",
+        "repose calibrate",
+        "design",
+        "confirmation",
+        "metal base",
+        "pellet base",
+        "whole file",
+    ] {
+        assert!(t.contains(fragment), "missing {fragment:?} in\n{t}");
+    }
+    let o = repose(&["calibrate", paper.to_str().unwrap(), "--dry-run"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("(the estimate)"), "{}", text(&o));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn bad_study_files_exit_2_naming_the_key() {
+    let dir = temp("bad");
+    let cases: [(&str, &[&str]); 5] = [
+        ("repaets = 2\n", &["repaets"]),
+        (
+            "[[study.parameters]]\npath = \"interactions[glass,copper].restitution\"\nvalues = [0.5]\n",
+            &["{glass, copper}", "[glass,steel]", "study"],
+        ),
+        (
+            "[[study.parameters]]\npath = \"contact.rolling_friction\"\nvalues = [0.5]\n",
+            &["rolling_friction", "contact", "the patched case cannot run"],
+        ),
+        (
+            "[[study.parameters]]\nname = \"e\"\npath = \"interactions[glass,steel].restitution\"\nvalues = [0.5, 1.5]\n",
+            &["p001 (e = 1.5)", "restitution"],
+        ),
+        ("alpha = 2\n", &["study.alpha"]),
+    ];
+    for (body, fragments) in cases {
+        let study = study_file(&dir, body);
+        let o = repose(&["sweep", study.to_str().unwrap(), "--dry-run"]);
+        assert_eq!(o.status.code(), Some(2), "{body}: {}", text(&o));
+        for f in fragments {
+            assert!(text(&o).contains(f), "{body}: missing {f:?} in {}", text(&o));
+        }
+    }
+    let o = repose(&["sweep", "no/such/study.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    let study = study_file(&dir, SWEEP);
+    let o = repose(&["calibrate", study.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("[calibration]"), "{}", text(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn calibration_of_a_tiny_case_runs_end_to_end() {
+    let dir = temp("calibrate");
+    let study = study_file(
+        &dir,
+        r#"seed = 3
+[calibration]
+name = "e_pw"
+path = "interactions[glass,steel].restitution"
+range = [0.4, 0.9]
+points = 3
+repeats = 2
+target = { mean = 2e-5 }
+confirm_repeats = 2
+model = "linear"
+[[validation]]
+name = "friction"
+repeats = 2
+[[validation.parameters]]
+path = "interactions[glass,steel].sliding_friction"
+values = [0.2, 0.4]
+"#,
+    );
+    let out = dir.join("out");
+    let o = repose(&["calibrate", study.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("estimate e_pw = "), "{t}");
+    assert!(t.contains("simulations: 12"), "{t}");
+    let s = json(&out.join("study.json"));
+    let estimate = s["calibration"]["estimate"].as_f64().unwrap();
+    assert!(estimate.is_finite(), "{s:#}");
+    assert_eq!(s["simulations"], 12);
+    let runs = read_csv(&out.join("runs.csv"));
+    assert_eq!(runs.len(), 12);
+    let stages: Vec<&str> = runs.iter().map(|r| r["stage"].as_str()).collect();
+    assert_eq!(stages.iter().filter(|s| **s == "design").count(), 6);
+    assert_eq!(stages.iter().filter(|s| **s == "confirmation").count(), 2);
+    assert_eq!(stages.iter().filter(|s| **s == "friction").count(), 4);
+    // The confirmation runs used the estimate.
+    let confirmation = runs.iter().find(|r| r["stage"] == "confirmation").unwrap();
+    let point = json(&out.join("runs").join(&confirmation["run"]).join("point.json"));
+    assert_eq!(point["parameters"]["e_pw"].as_f64(), Some(estimate));
+    for f in ["design.csv", "validation.csv", "plot.svg", "plot.png", "report.html"] {
+        assert!(out.join(f).exists(), "no {f}");
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("Fieller") && html.contains("<svg"), "report");
+    // Resuming reuses every run, the estimate-dependent ones included.
+    let o = repose(&["calibrate", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(json(&out.join("study.json"))["runs"]["executed"], 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Chromium's binary, if installed.
+fn chromium() -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    for dir in std::env::split_paths(&path) {
+        for name in ["chromium", "chromium-browser", "google-chrome"] {
+            let candidate = dir.join(name);
+            if candidate.is_file() {
+                return Some(candidate);
+            }
+        }
+    }
+    None
+}
+
+#[test]
+fn report_renders_in_headless_chromium() {
+    let Some(browser) = chromium() else {
+        println!(
+            "SKIPPED report_renders_in_headless_chromium: Chromium is not installed \
+             (Debian: apt-get install chromium)"
+        );
+        return;
+    };
+    let dir = temp("chromium");
+    let study = study_file(&dir, SWEEP);
+    let out = dir.join("out");
+    let o = repose(&["sweep", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let report = out.join("report.html");
+    let shot = dir.join("report.png");
+    let profile = dir.join("profile");
+    let mut child = Command::new(&browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
+            &format!("--user-data-dir={}", profile.display()),
+            &format!("--screenshot={}", shot.display()),
+            "--window-size=1200,1600",
+            &format!("file://{}", report.display()),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if started.elapsed() > Duration::from_secs(120) {
+            child.kill().ok();
+            panic!("Chromium did not finish within 120 s");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert!(shot.exists(), "Chromium wrote no screenshot");
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!((info.width, info.height), (1200, 1600));
+    let bytes = &buf[..info.buffer_size()];
+    let channels = info.color_type.samples();
+    // The page is drawn: a fair share of pixels is not white (text, tables, the plot).
+    let dark = bytes
+        .chunks(channels)
+        .filter(|px| px.iter().take(3).any(|&c| c < 200))
+        .count();
+    let share = dark as f64 / (info.width * info.height) as f64;
+    assert!(share > 0.01, "only {:.3} % of the screenshot is drawn", 100.0 * share);
+    let _ = std::fs::remove_dir_all(&dir);
+}
