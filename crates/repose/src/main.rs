@@ -196,7 +196,10 @@ fn run_study(args: &cli::StudyArgs, mode: study::Mode) -> ExitCode {
                 }
                 println!("report: {}", outcome.out_dir.join("report.html").display());
                 if outcome.stats.iter().all(|st| st.responses.is_empty()) {
-                    eprintln!("error: no run gave a response ({}); see runs.csv", s.response);
+                    eprintln!(
+                        "error: no run gave a response ({}); see runs.csv",
+                        s.response
+                    );
                     return ExitCode::FAILURE;
                 }
                 ExitCode::SUCCESS
@@ -212,15 +215,18 @@ fn run_study(args: &cli::StudyArgs, mode: study::Mode) -> ExitCode {
                 }
                 let code = match &outcome.calibration {
                     Ok(c) => {
-                        let end =
-                            |v: Option<f64>, inf: &str| v.map_or(inf.to_string(), sig);
+                        let end = |v: Option<f64>, inf: &str| v.map_or(inf.to_string(), sig);
                         println!(
                             "estimate {name} = {}, {:.0} % interval [{}, {}] (Fieller){}",
                             sig(c.estimate),
                             100.0 * c.confidence,
                             end(c.interval.lower, "-inf"),
                             end(c.interval.upper, "+inf"),
-                            if c.extrapolated { ", outside the design range" } else { "" }
+                            if c.extrapolated {
+                                ", outside the design range"
+                            } else {
+                                ""
+                            }
                         );
                         match &outcome.confirmation {
                             Some(Ok(k)) => println!(
@@ -229,7 +235,11 @@ fn run_study(args: &cli::StudyArgs, mode: study::Mode) -> ExitCode {
                                 sig(k.sample.mean),
                                 sig(k.sample.sd),
                                 sig(k.test.p_two_sided),
-                                if k.consistent { "consistent" } else { "significantly different" }
+                                if k.consistent {
+                                    "consistent"
+                                } else {
+                                    "significantly different"
+                                }
                             ),
                             Some(Err(e)) => println!("confirmation: no test: {e}"),
                             None => println!("confirmation: none"),
@@ -267,7 +277,11 @@ fn print_point(st: &study::analysis::PointStats, alpha: f64) {
         Some(Ok(t)) => format!(
             ", {name} p = {}{}",
             sig(t.p_two_sided),
-            if t.significant(alpha) { " (significant)" } else { "" }
+            if t.significant(alpha) {
+                " (significant)"
+            } else {
+                ""
+            }
         ),
         _ => String::new(),
     };

@@ -116,7 +116,10 @@ fn sweep_of_a_tiny_case_writes_every_output() {
         let point = json(&folder.join("point.json"));
         assert_eq!(point["seed"].as_u64().unwrap().to_string(), r["seed"]);
         let resolved = std::fs::read_to_string(folder.join("case.resolved.toml")).unwrap();
-        assert!(resolved.contains(&format!("seed = {}", r["seed"])), "{resolved}");
+        assert!(
+            resolved.contains(&format!("seed = {}", r["seed"])),
+            "{resolved}"
+        );
         assert!(r["response"].parse::<f64>().unwrap() > 0.0);
     }
     assert_eq!(runs[0]["e_pw"], "0.5");
@@ -137,12 +140,26 @@ fn sweep_of_a_tiny_case_writes_every_output() {
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.starts_with("<!DOCTYPE html>"));
-    for fragment in ["<svg", "<table", "p001-r01", "Student", "Welch", "seed", "wall time"] {
+    for fragment in [
+        "<svg",
+        "<table",
+        "p001-r01",
+        "Student",
+        "Welch",
+        "seed",
+        "wall time",
+    ] {
         assert!(html.contains(fragment), "report lacks {fragment}");
     }
     assert!(!html.contains("src=\"http"), "the report is self-contained");
     // A second invocation runs nothing again.
-    let o = repose(&["sweep", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"]);
+    let o = repose(&[
+        "sweep",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(json(&out.join("study.json"))["runs"]["executed"], 0);
     let _ = std::fs::remove_dir_all(&dir);
@@ -179,7 +196,12 @@ name = "e"
         v
     };
     let mut child = Command::new(env!("CARGO_BIN_EXE_repose"))
-        .args(["sweep", study.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args([
+            "sweep",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -199,7 +221,11 @@ name = "e"
     println!(
         "killed with {} of 12 runs finished{}",
         before.len(),
-        if interrupted { "" } else { " (the sweep had already ended)" }
+        if interrupted {
+            ""
+        } else {
+            " (the sweep had already ended)"
+        }
     );
     let mtime = |id: &str| -> SystemTime {
         std::fs::metadata(runs_dir.join(id).join("summary.json"))
@@ -213,7 +239,12 @@ name = "e"
         assert!(runs_dir.join(id).join("point.json").exists(), "{id}");
     }
 
-    let o = repose(&["sweep", study.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = repose(&[
+        "sweep",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     let after = finals();
     assert_eq!(after.len(), 12, "{after:?}");
@@ -334,7 +365,11 @@ fn bad_study_files_exit_2_naming_the_key() {
         let o = repose(&["sweep", study.to_str().unwrap(), "--dry-run"]);
         assert_eq!(o.status.code(), Some(2), "{body}: {}", text(&o));
         for f in fragments {
-            assert!(text(&o).contains(f), "{body}: missing {f:?} in {}", text(&o));
+            assert!(
+                text(&o).contains(f),
+                "{body}: missing {f:?} in {}",
+                text(&o)
+            );
         }
     }
     let o = repose(&["sweep", "no/such/study.toml"]);
@@ -370,7 +405,12 @@ values = [0.2, 0.4]
 "#,
     );
     let out = dir.join("out");
-    let o = repose(&["calibrate", study.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = repose(&[
+        "calibrate",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
     assert!(t.contains("estimate e_pw = "), "{t}");
@@ -387,15 +427,31 @@ values = [0.2, 0.4]
     assert_eq!(stages.iter().filter(|s| **s == "friction").count(), 4);
     // The confirmation runs used the estimate.
     let confirmation = runs.iter().find(|r| r["stage"] == "confirmation").unwrap();
-    let point = json(&out.join("runs").join(&confirmation["run"]).join("point.json"));
+    let point = json(
+        &out.join("runs")
+            .join(&confirmation["run"])
+            .join("point.json"),
+    );
     assert_eq!(point["parameters"]["e_pw"].as_f64(), Some(estimate));
-    for f in ["design.csv", "validation.csv", "plot.svg", "plot.png", "report.html"] {
+    for f in [
+        "design.csv",
+        "validation.csv",
+        "plot.svg",
+        "plot.png",
+        "report.html",
+    ] {
         assert!(out.join(f).exists(), "no {f}");
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("Fieller") && html.contains("<svg"), "report");
     // Resuming reuses every run, the estimate-dependent ones included.
-    let o = repose(&["calibrate", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"]);
+    let o = repose(&[
+        "calibrate",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(json(&out.join("study.json"))["runs"]["executed"], 0);
     let _ = std::fs::remove_dir_all(&dir);
@@ -427,7 +483,13 @@ fn report_renders_in_headless_chromium() {
     let dir = temp("chromium");
     let study = study_file(&dir, SWEEP);
     let out = dir.join("out");
-    let o = repose(&["sweep", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"]);
+    let o = repose(&[
+        "sweep",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     let report = out.join("report.html");
     let shot = dir.join("report.png");
@@ -472,6 +534,10 @@ fn report_renders_in_headless_chromium() {
         .filter(|px| px.iter().take(3).any(|&c| c < 200))
         .count();
     let share = dark as f64 / (info.width * info.height) as f64;
-    assert!(share > 0.01, "only {:.3} % of the screenshot is drawn", 100.0 * share);
+    assert!(
+        share > 0.01,
+        "only {:.3} % of the screenshot is drawn",
+        100.0 * share
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -3,9 +3,7 @@
 
 use repose_case::units::Dimension;
 use repose_lab::calibration::Calibration as Fitted;
-use repose_lab::plots::{
-    self, CalibrationOverlay, Level, PlotSpec, Series, palette,
-};
+use repose_lab::plots::{self, CalibrationOverlay, Level, PlotSpec, Series, palette};
 use repose_lab::stats::{Sample, Summary, TTest, student_t_test, welch_t_test};
 
 use super::file::{Experiment, numeric};
@@ -82,12 +80,9 @@ pub fn point_stats(points: &[Point], results: &[RunResult]) -> Vec<PointStats> {
                         }
                         Err(err) => notes.push(format!("experiment: {err}")),
                     },
-                    (None, _, _) => notes.push(
-                        "the experimental value has no SD: compared, not tested".to_string(),
-                    ),
-                    (_, _, None) => {
-                        notes.push("fewer than two responses: no t-test".to_string())
-                    }
+                    (None, _, _) => notes
+                        .push("the experimental value has no SD: compared, not tested".to_string()),
+                    (_, _, None) => notes.push("fewer than two responses: no t-test".to_string()),
                     _ => {}
                 }
                 for t in [&welch, &student].into_iter().flatten() {
@@ -139,7 +134,10 @@ impl Axis {
 }
 
 /// The axis of the first parameter of `points` with two or more numeric values; `None` if none.
-pub fn choose_axis(points: &[Point], parameters: &[(String, Vec<super::patch::KeyPath>)]) -> Option<Axis> {
+pub fn choose_axis(
+    points: &[Point],
+    parameters: &[(String, Vec<super::patch::KeyPath>)],
+) -> Option<Axis> {
     let first = points.first()?;
     for (k, (name, _)) in first.values.iter().enumerate() {
         let values: Vec<Option<(f64, Dimension)>> = points
@@ -209,9 +207,26 @@ pub fn unit_of(dim: Dimension) -> (f64, &'static str) {
     }
 }
 
-const SIMULATION_COLOURS: [plots::Colour; 4] =
-    [palette::BLUE, palette::GREEN, palette::PURPLE, palette::GREY];
+const SIMULATION_COLOURS: [plots::Colour; 4] = [
+    palette::BLUE,
+    palette::GREEN,
+    palette::PURPLE,
+    palette::GREY,
+];
 const EXPERIMENT_COLOURS: [plots::Colour; 2] = [palette::RED, palette::ORANGE];
+
+/// The words of a plot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Labels {
+    /// Title
+    pub title: String,
+    /// Line under the title
+    pub subtitle: Option<String>,
+    /// The response's axis label
+    pub response: String,
+    /// Whether the response is the angle of repose (the paper's plot layouts apply)
+    pub angle: bool,
+}
 
 /// A group of points drawn as one or more series (one per combination of the other parameters).
 pub struct PlotGroup<'a> {
@@ -222,14 +237,13 @@ pub struct PlotGroup<'a> {
 }
 
 /// The plot of `groups` against `axis`: simulation means ± SD and the experiment.
-pub fn grid_plot(
-    title: &str,
-    subtitle: Option<String>,
-    axis: &Axis,
-    groups: &[PlotGroup<'_>],
-    response_label: &str,
-    angle: bool,
-) -> Option<PlotSpec> {
+pub fn grid_plot(labels: &Labels, axis: &Axis, groups: &[PlotGroup<'_>]) -> Option<PlotSpec> {
+    let (title, subtitle, response_label, angle) = (
+        labels.title.as_str(),
+        labels.subtitle.clone(),
+        labels.response.as_str(),
+        labels.angle,
+    );
     let mut series = Vec::new();
     let mut experiment_series = Vec::new();
     let mut levels: Vec<Level> = Vec::new();
@@ -252,7 +266,7 @@ pub fn grid_plot(
                 .values
                 .iter()
                 .filter(|(n, _)| *n != axis.name)
-                .map(|(n, v)| format!("{n} = {}", super::file::display_value(v)))
+                .map(|(n, v)| format!("{n} = {}", super::file::short_value(v)))
                 .collect();
             let key = others.join(", ");
             let slot = match keys.iter().position(|k| *k == key) {
@@ -347,15 +361,18 @@ pub fn experiment_label(e: &Experiment) -> String {
 /// target and the estimate with its interval (the paper's Figure 8 when the parameter is
 /// μ_roll and the response the angle).
 pub fn calibration_plot(
-    title: &str,
-    subtitle: Option<String>,
+    labels: &Labels,
     axis: &Axis,
     design: &[PointStats],
     confirmation: &[PointStats],
     fitted: &Fitted,
-    response_label: &str,
-    angle: bool,
 ) -> Option<PlotSpec> {
+    let (title, subtitle, response_label, angle) = (
+        labels.title.as_str(),
+        labels.subtitle.clone(),
+        labels.response.as_str(),
+        labels.angle,
+    );
     let points = |stats: &[PointStats]| -> Vec<plots::Point> {
         stats
             .iter()
@@ -376,7 +393,11 @@ pub fn calibration_plot(
     )];
     let confirm = points(confirmation);
     if !confirm.is_empty() {
-        let mut s = Series::simulation("confirmation at the estimate, mean ± SD", confirm, palette::GREEN);
+        let mut s = Series::simulation(
+            "confirmation at the estimate, mean ± SD",
+            confirm,
+            palette::GREEN,
+        );
         s.marker = plots::Marker::Diamond;
         s.connect = false;
         s.dodge = -9;
@@ -389,7 +410,16 @@ pub fn calibration_plot(
         let mut spec = PlotSpec::new(title, axis.label(), response_label);
         spec.series = series;
         if axis.scale == 1.0 {
-            let overlay = CalibrationOverlay::from_calibration(fitted, 101).ok()?;
+            // The lab's overlay speaks of μ_roll and degrees: relabel it for this parameter.
+            let mut overlay = CalibrationOverlay::from_calibration(fitted, 101).ok()?;
+            overlay.curve.label = format!(
+                "fit: {:?}, residual SD {} ({} runs)",
+                fitted.fit.model,
+                sig(fitted.fit.residual_sd),
+                fitted.observations
+            );
+            overlay.target.label = format!("target {}", sig(fitted.target.value()));
+            overlay.estimate.label = format!("estimate {} = {}", axis.name, sig(fitted.estimate));
             spec.curves.push(overlay.curve);
             spec.levels.push(overlay.target);
             spec.marks.push(overlay.estimate);
@@ -468,16 +498,19 @@ mod tests {
         // The plot has the simulation and the experiment as a level.
         let axis = choose_axis(&points, &[]).unwrap();
         assert_eq!(axis.unit, "-");
+        let labels = Labels {
+            title: "t".into(),
+            subtitle: None,
+            response: "angle [°]".into(),
+            angle: true,
+        };
         let spec = grid_plot(
-            "t",
-            None,
+            &labels,
             &axis,
             &[PlotGroup {
                 label: "simulation".into(),
                 stats: &stats,
             }],
-            "angle [°]",
-            true,
         )
         .unwrap();
         assert_eq!(spec.series.len(), 1);
@@ -495,7 +528,10 @@ mod tests {
             &[p0.clone(), p1],
             &[(
                 "drop_height".into(),
-                vec![super::super::patch::KeyPath::parse("experiment.funnel_repose.drop_height").unwrap()],
+                vec![
+                    super::super::patch::KeyPath::parse("experiment.funnel_repose.drop_height")
+                        .unwrap(),
+                ],
             )],
         )
         .unwrap();

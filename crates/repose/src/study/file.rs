@@ -425,9 +425,8 @@ pub fn flatten(table: &toml::Table) -> Vec<(String, toml::Value)> {
 /// Reads and checks the study file at `path`.
 pub fn load(path: &Path) -> Result<Study, StudyErrors> {
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        StudyError::new(&label, "", format!("cannot read the study file: {e}"))
-    })?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| StudyError::new(&label, "", format!("cannot read the study file: {e}")))?;
     parse(&text, path)
 }
 
@@ -449,7 +448,11 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyErrors> {
     };
     let s = &spec.study;
     if s.name.trim().is_empty() {
-        err("study.name".into(), "is empty".into(), Some("name the study"));
+        err(
+            "study.name".into(),
+            "is empty".into(),
+            Some("name the study"),
+        );
     }
     let check_repeats = |key: &str, r: usize, err: &mut dyn FnMut(String, String, Option<&str>)| {
         if !(1..=MAX_REPEATS).contains(&r) {
@@ -589,8 +592,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyErrors> {
     let largest_point = sweep_points(&sweep)
         + calibration.as_ref().map_or(0, |c| c.points + 1)
         + validation.iter().map(sweep_points).sum::<usize>();
-    if s
-        .seed
+    if s.seed
         .checked_add(1000 * largest_point as u64 + MAX_REPEATS as u64)
         .is_none_or(|v| v > i64::MAX as u64)
     {
@@ -685,13 +687,7 @@ fn parse_paths(key: &str, paths: &Paths, err: &mut ErrFn<'_>) -> Vec<KeyPath> {
         .collect()
 }
 
-fn check_measured(
-    key: &str,
-    mean: f64,
-    sd: Option<f64>,
-    n: Option<usize>,
-    err: &mut ErrFn<'_>,
-) {
+fn check_measured(key: &str, mean: f64, sd: Option<f64>, n: Option<usize>, err: &mut ErrFn<'_>) {
     if !mean.is_finite() {
         err(format!("{key}.mean"), format!("{mean} is not finite"), None);
     }
@@ -868,6 +864,28 @@ pub fn same_value(a: &toml::Value, b: &toml::Value) -> bool {
     }
 }
 
+/// A value as people read it: floats to six significant digits (`0.566667`), strings without
+/// quotes.
+pub fn short_value(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(f) if f.is_finite() && *f != 0.0 => {
+            let digits = (5 - f.abs().log10().floor() as i32).clamp(0, 17) as usize;
+            let text = format!("{f:.digits$}");
+            let text = if text.contains('.') {
+                text.trim_end_matches('0').trim_end_matches('.').to_string()
+            } else {
+                text
+            };
+            if text.parse::<f64>().is_ok_and(|x| x != 0.0) {
+                text
+            } else {
+                format!("{f:.5e}")
+            }
+        }
+        other => display_value(other),
+    }
+}
+
 /// A value as a case file writes it, for tables: `0.2`, `"105 mm"` without quotes.
 pub fn display_value(v: &toml::Value) -> String {
     match v {
@@ -948,6 +966,12 @@ n = 6
             &toml::Value::String("plate".into())
         ));
         assert_eq!(display_value(&mm), "105 mm");
+        assert_eq!(
+            short_value(&toml::Value::Float(0.5666666666666667)),
+            "0.566667"
+        );
+        assert_eq!(short_value(&toml::Value::Float(0.02)), "0.02");
+        assert_eq!(short_value(&toml::Value::Float(1500.0)), "1500");
         assert_eq!(seconds(&toml::Value::String("8 min".into())), Some(480.0));
     }
 }

@@ -132,8 +132,8 @@ fn calibration_plan(study: &Study, estimate: f64) -> Result<CalibrationPlan, Stu
     })?;
     let design = lab::propose_design(c.range.0..=c.range.1, c.points, c.repeats)
         .map_err(|e| StudyError::new(&study.label, "calibration", e.to_string()))?;
-    let at = |index: usize, stage: &str, x: f64, repeats: usize, experiment: Option<Experiment>| {
-        Point {
+    let at =
+        |index: usize, stage: &str, x: f64, repeats: usize, experiment: Option<Experiment>| Point {
             index,
             stage: stage.to_string(),
             values: vec![(c.name.clone(), toml::Value::Float(x))],
@@ -146,8 +146,7 @@ fn calibration_plan(study: &Study, estimate: f64) -> Result<CalibrationPlan, Stu
                 .collect(),
             repeats,
             experiment,
-        }
-    };
+        };
     let points: Vec<Point> = design
         .points
         .iter()
@@ -163,8 +162,8 @@ fn calibration_plan(study: &Study, estimate: f64) -> Result<CalibrationPlan, Stu
         tolerance: None,
         source: Some("calibration target".into()),
     };
-    let confirmation =
-        (c.confirm_repeats > 0).then(|| at(m, "confirmation", estimate, c.confirm_repeats, Some(target)));
+    let confirmation = (c.confirm_repeats > 0)
+        .then(|| at(m, "confirmation", estimate, c.confirm_repeats, Some(target)));
     let mut validation = Vec::new();
     let mut next = m + 1;
     for g in &study.validation {
@@ -173,11 +172,16 @@ fn calibration_plan(study: &Study, estimate: f64) -> Result<CalibrationPlan, Stu
             .set
             .iter()
             .cloned()
-            .chain(c.paths.iter().map(|p| (p.clone(), toml::Value::Float(estimate))))
+            .chain(
+                c.paths
+                    .iter()
+                    .map(|p| (p.clone(), toml::Value::Float(estimate))),
+            )
             .collect();
         let mut pts = grid_points(g, &g.name, next, &extra);
         for p in &mut pts {
-            p.values.push((c.name.clone(), toml::Value::Float(estimate)));
+            p.values
+                .push((c.name.clone(), toml::Value::Float(estimate)));
         }
         next += pts.len();
         validation.extend(pts);
@@ -195,9 +199,11 @@ fn checked(
     points: &[Point],
     key: &str,
 ) -> Result<Vec<repose_case::Case>, StudyErrors> {
-    check_points(base, points, study.seed, &study.label, |p| match p.stage.as_str() {
-        "sweep" | "design" | "confirmation" => key.to_string(),
-        group => format!("validation '{group}'"),
+    check_points(base, points, study.seed, &study.label, |p| {
+        match p.stage.as_str() {
+            "sweep" | "design" | "confirmation" => key.to_string(),
+            group => format!("validation '{group}'"),
+        }
     })
 }
 
@@ -247,7 +253,10 @@ pub fn dry_run(study: &Study, opts: &StudyOptions, mode: Mode) -> Result<String,
         }
         Mode::Calibrate => {
             let Some(c) = calibration_section else {
-                return Err(calibration_plan(study, 0.0).err().unwrap_or_default().into());
+                return Err(calibration_plan(study, 0.0)
+                    .err()
+                    .unwrap_or_default()
+                    .into());
             };
             sections.push(c);
             if !study.sweep.parameters.is_empty() {
@@ -299,7 +308,7 @@ pub fn dry_run(study: &Study, opts: &StudyOptions, mode: Mode) -> Result<String,
                         if Some(n) == estimate_name.as_ref() {
                             format!("{n} = (the estimate)")
                         } else {
-                            format!("{n} = {}", display_value(v))
+                            format!("{n} = {}", file::short_value(v))
                         }
                     })
                     .collect::<Vec<_>>()
@@ -320,10 +329,7 @@ pub fn dry_run(study: &Study, opts: &StudyOptions, mode: Mode) -> Result<String,
         } else if let Some(t) = study.run_time {
             (t, "run_time in the study file".to_string())
         } else {
-            let bound = cases
-                .iter()
-                .map(plan::cost_upper_bound)
-                .fold(0.0, f64::max);
+            let bound = cases.iter().map(plan::cost_upper_bound).fold(0.0, f64::max);
             (
                 bound,
                 format!(
@@ -375,7 +381,12 @@ impl SweepOutcome {
     }
 }
 
-fn batch_options<'a>(study: &'a Study, opts: &StudyOptions, out: &Path, replace: bool) -> BatchOptions<'a> {
+fn batch_options<'a>(
+    study: &'a Study,
+    opts: &StudyOptions,
+    out: &Path,
+    replace: bool,
+) -> BatchOptions<'a> {
     BatchOptions {
         runs_dir: out.join("runs"),
         jobs: jobs_of(study, opts),
@@ -417,16 +428,22 @@ pub fn sweep(study: &Study, opts: &StudyOptions) -> Result<SweepOutcome, StudyFa
         .collect();
     let angle = study.response == "angle_of_repose_deg";
     let plot = choose_axis(&points, &parameters).and_then(|axis| {
+        let labels = analysis::Labels {
+            title: format!(
+                "{}: {} against {}",
+                study.name, study.response_label, axis.name
+            ),
+            subtitle: Some(subtitle(study, &base, &results)),
+            response: study.response_label.clone(),
+            angle,
+        };
         analysis::grid_plot(
-            &format!("{}: {} against {}", study.name, study.response_label, axis.name),
-            Some(subtitle(study, &base, &results)),
+            &labels,
             &axis,
             &[PlotGroup {
                 label: "simulation".into(),
                 stats: &stats,
             }],
-            &study.response_label,
-            angle,
         )
     });
     let plot_svg_text = write_plot_files(&plot, &out, "plot")?;
@@ -451,7 +468,15 @@ pub fn sweep(study: &Study, opts: &StudyOptions) -> Result<SweepOutcome, StudyFa
         .map_err(|e| anyhow::anyhow!("writing study.json: {e}"))?;
 
     let mut html = Html::new(&format!("Study {}: sweep", study.name));
-    header_facts(&mut html, study, &base, &results, &date, wall_time, jobs_of(study, opts));
+    header_facts(
+        &mut html,
+        study,
+        &base,
+        &results,
+        &date,
+        wall_time,
+        jobs_of(study, opts),
+    );
     html.heading("Response against the swept parameter");
     match &plot_svg_text {
         Some(svg) => html.figure(
@@ -649,9 +674,10 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
     let started = Instant::now();
     let date = utc_now();
     let base = BaseCase::load(&study.base_case, &study.label)?;
-    let c = study.calibration.clone().ok_or_else(|| {
-        calibration_plan(study, 0.0).err().unwrap_or_default()
-    })?;
+    let c = study
+        .calibration
+        .clone()
+        .ok_or_else(|| calibration_plan(study, 0.0).err().unwrap_or_default())?;
     let mid = 0.5 * (c.range.0 + c.range.1);
     let plan0 = calibration_plan(study, mid)?;
     let mut all_points = plan0.design.clone();
@@ -692,15 +718,10 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
         weighting: Weighting::Equal,
         confidence: c.confidence,
     };
-    let target = target_of(&c).map_err(|e| {
-        StudyErrors::from(StudyError::new(&study.label, "calibration.target", e))
-    })?;
-    let calibration = lab::calibrate(&trials, target, &options).map_err(|e| {
-        format!(
-            "{e} ({} design run(s) with a response)",
-            trials.len()
-        )
-    });
+    let target = target_of(&c)
+        .map_err(|e| StudyErrors::from(StudyError::new(&study.label, "calibration.target", e)))?;
+    let calibration = lab::calibrate(&trials, target, &options)
+        .map_err(|e| format!("{e} ({} design run(s) with a response)", trials.len()));
 
     // 3. Confirmation and validation at the estimate.
     let mut later_points: Vec<Point> = Vec::new();
@@ -758,13 +779,16 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
         .into_iter()
         .partition(|s| s.point.stage == "confirmation");
     let confirmation = match (&calibration, confirmation_stats.first()) {
-        (Ok(_), Some(s)) => Some(
-            lab::confirm(&s.responses, &target, study.alpha).map_err(|e| e.to_string()),
-        ),
+        (Ok(_), Some(s)) => {
+            Some(lab::confirm(&s.responses, &target, study.alpha).map_err(|e| e.to_string()))
+        }
         _ => None,
     };
     if !validation.is_empty() {
-        write_text(&out.join("validation.csv"), &points_csv(&validation, study.alpha))?;
+        write_text(
+            &out.join("validation.csv"),
+            &points_csv(&validation, study.alpha),
+        )?;
     }
     let wall_time = started.elapsed().as_secs_f64();
 
@@ -773,16 +797,13 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
     let (scale, unit) = analysis::unit_of(repose_case::units::Dimension::NONE);
     let axis: Axis = axis_for(&c.name, &c.paths, scale, unit);
     let calibration_spec = calibration.as_ref().ok().and_then(|cal| {
-        analysis::calibration_plot(
-            &format!("{}: calibration of {}", study.name, c.name),
-            Some(subtitle(study, &base, &results)),
-            &axis,
-            &design,
-            &confirmation_stats,
-            cal,
-            &study.response_label,
+        let labels = analysis::Labels {
+            title: format!("{}: calibration of {}", study.name, c.name),
+            subtitle: Some(subtitle(study, &base, &results)),
+            response: study.response_label.clone(),
             angle,
-        )
+        };
+        analysis::calibration_plot(&labels, &axis, &design, &confirmation_stats, cal)
     });
     let calibration_svg = write_plot_files(&calibration_spec, &out, "plot")?;
     let validation_spec = if validation.is_empty() {
@@ -792,7 +813,11 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
         let params: Vec<(String, Vec<patch::KeyPath>)> = study
             .validation
             .iter()
-            .flat_map(|g: &Grid| g.parameters.iter().map(|p| (p.name.clone(), p.paths.clone())))
+            .flat_map(|g: &Grid| {
+                g.parameters
+                    .iter()
+                    .map(|p| (p.name.clone(), p.paths.clone()))
+            })
             .collect();
         choose_axis(&validation_points, &params).and_then(|axis| {
             let groups: Vec<(String, Vec<PointStats>)> = study
@@ -816,30 +841,49 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
                     stats,
                 })
                 .collect();
-            analysis::grid_plot(
-                &format!(
+            let labels = analysis::Labels {
+                title: format!(
                     "{}: validation with {} = {}",
                     study.name,
                     c.name,
                     report::sig(calibration.as_ref().map_or(f64::NAN, |c| c.estimate))
                 ),
-                Some(subtitle(study, &base, &results)),
-                &axis,
-                &plot_groups,
-                &study.response_label,
+                subtitle: Some(subtitle(study, &base, &results)),
+                response: study.response_label.clone(),
                 angle,
-            )
+            };
+            analysis::grid_plot(&labels, &axis, &plot_groups)
         })
     };
     let validation_svg = write_plot_files(&validation_spec, &out, "validation")?;
 
-    let json = calibration_json(study, &c, &calibration, &confirmation, &design, &confirmation_stats, &validation, &results, &date, wall_time, opts);
+    let json = calibration_json(
+        study,
+        &c,
+        &calibration,
+        &confirmation,
+        &design,
+        &confirmation_stats,
+        &validation,
+        &results,
+        &date,
+        wall_time,
+        opts,
+    );
     crate::output::write_json_atomic(out.join("study.json"), &json)
         .map_err(|e| anyhow::anyhow!("writing study.json: {e}"))?;
 
     // The report.
     let mut html = Html::new(&format!("Study {}: calibration of {}", study.name, c.name));
-    header_facts(&mut html, study, &base, &results, &date, wall_time, jobs_of(study, opts));
+    header_facts(
+        &mut html,
+        study,
+        &base,
+        &results,
+        &date,
+        wall_time,
+        jobs_of(study, opts),
+    );
     html.heading("Calibration");
     for n in &notes {
         html.warning(n);
@@ -852,7 +896,13 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
                 .coefficients
                 .iter()
                 .enumerate()
-                .map(|(k, co)| format!("c{k} = {} ± {}", report::sig(co.value), report::sig(co.standard_error)))
+                .map(|(k, co)| {
+                    format!(
+                        "c{k} = {} ± {}",
+                        report::sig(co.value),
+                        report::sig(co.standard_error)
+                    )
+                })
                 .collect::<Vec<_>>()
                 .join(", ");
             let mut facts = vec![
@@ -862,7 +912,11 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
                         "{} = {}{}",
                         c.name,
                         report::sig(cal.estimate),
-                        if cal.extrapolated { " (outside the design range: an extrapolation)" } else { "" }
+                        if cal.extrapolated {
+                            " (outside the design range: an extrapolation)"
+                        } else {
+                            ""
+                        }
                     ),
                 ),
                 (
@@ -874,7 +928,11 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
                         end(cal.interval.upper, "+∞"),
                         cal.degrees_of_freedom,
                         cal.g,
-                        if cal.interval.bounded().is_none() { " — unbounded: the design does not locate the value" } else { "" }
+                        if cal.interval.bounded().is_none() {
+                            " — unbounded: the design does not locate the value"
+                        } else {
+                            ""
+                        }
                     ),
                 ),
                 ("target", target_words(&target)),
@@ -882,7 +940,10 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
                     "fit",
                     format!(
                         "{:?} in {}: {coefficients}; residual SD {}, R² {:.3}",
-                        cal.fit.model, c.name, report::sig(cal.fit.residual_sd), cal.fit.r_squared
+                        cal.fit.model,
+                        c.name,
+                        report::sig(cal.fit.residual_sd),
+                        cal.fit.r_squared
                     ),
                 ),
                 (
@@ -899,10 +960,22 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
                 ),
             ];
             if let Some(q) = cal.quadratic_term {
-                facts.push(("x² term", format!("F = {:.3}, p = {:.4}", q.f, q.p)));
+                facts.push((
+                    "x² term",
+                    format!("F = {}, p = {}", report::sig(q.f), report::sig(q.p)),
+                ));
             }
             if let Some(l) = cal.lack_of_fit {
-                facts.push(("lack of fit", format!("F = {:.3} on ({}, {}), p = {:.4}", l.f, l.df_numerator, l.df_denominator, l.p)));
+                facts.push((
+                    "lack of fit",
+                    format!(
+                        "F = {} on ({}, {}), p = {}",
+                        report::sig(l.f),
+                        l.df_numerator,
+                        l.df_denominator,
+                        report::sig(l.p)
+                    ),
+                ));
             }
             match &confirmation {
                 Some(Ok(conf)) => facts.push((
@@ -921,7 +994,8 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
                 Some(Err(e)) => facts.push(("confirmation", format!("no test: {e}"))),
                 None => facts.push(("confirmation", "none".into())),
             }
-            let facts_ref: Vec<(&str, String)> = facts.iter().map(|(k, v)| (*k, v.clone())).collect();
+            let facts_ref: Vec<(&str, String)> =
+                facts.iter().map(|(k, v)| (*k, v.clone())).collect();
             html.facts(&facts_ref);
         }
         Err(e) => html.warning(&format!("no calibration: {e}")),
@@ -963,8 +1037,13 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
 
 fn target_words(t: &Target) -> String {
     match t {
-        Target::Value(v) => format!("{v} (taken as exact)"),
-        Target::Measured(s) => format!("{} ± {} (n = {}), a measured mean", s.mean, s.sd, s.n),
+        Target::Value(v) => format!("{} (taken as exact)", report::sig(*v)),
+        Target::Measured(s) => format!(
+            "{} ± {} (n = {}), a measured mean",
+            report::sig(s.mean),
+            report::sig(s.sd),
+            s.n
+        ),
     }
 }
 
@@ -1013,7 +1092,11 @@ fn calibration_json(
         Some(Err(e)) => serde_json::json!({ "error": e }),
         None => serde_json::Value::Null,
     };
-    let pts = |s: &[PointStats]| s.iter().map(|p| report::point_json(p, study.alpha)).collect::<Vec<_>>();
+    let pts = |s: &[PointStats]| {
+        s.iter()
+            .map(|p| report::point_json(p, study.alpha))
+            .collect::<Vec<_>>()
+    };
     serde_json::json!({
         "study": study.name,
         "command": "calibrate",

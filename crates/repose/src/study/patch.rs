@@ -46,8 +46,7 @@ impl fmt::Display for KeyPath {
 
 fn valid_key(k: &str) -> bool {
     !k.is_empty()
-        && k
-            .chars()
+        && k.chars()
             .all(|c| c.is_alphanumeric() || c == '_' || c == '-')
 }
 
@@ -309,7 +308,10 @@ position = [0, 0, 0]
                 .unwrap_err()
         };
         let e = set(&mut t, "experiment.funnel_rep.drop_height");
-        assert!(e.contains("funnel_rep") && e.contains("in experiment"), "{e}");
+        assert!(
+            e.contains("funnel_rep") && e.contains("in experiment"),
+            "{e}"
+        );
         let e = set(&mut t, "contact.rolling");
         assert!(e.contains("[contact] table"), "{e}");
         let e = set(&mut t, "interactions[pellet,glass].sliding_friction");

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use repose_case::Case;
 
-use super::file::{Experiment, Grid, Parameter, Setting, StudyError, StudyErrors, display_value};
+use super::file::{Experiment, Grid, Parameter, Setting, StudyError, StudyErrors};
 use super::patch::KeyPath;
 
 /// One point: the values of the swept parameters, and what it is compared with.
@@ -34,7 +34,7 @@ impl Point {
         }
         self.values
             .iter()
-            .map(|(n, v)| format!("{n} = {}", display_value(v)))
+            .map(|(n, v)| format!("{n} = {}", super::file::short_value(v)))
             .collect::<Vec<_>>()
             .join(", ")
     }
@@ -252,7 +252,13 @@ pub fn check_points(
     let mut errors = Vec::new();
     let mut cases = Vec::new();
     for p in points {
-        match base.build(p, seed_of(seed, p.index, 0), &p.id(), study_label, &key_of(p)) {
+        match base.build(
+            p,
+            seed_of(seed, p.index, 0),
+            &p.id(),
+            study_label,
+            &key_of(p),
+        ) {
             Ok((case, _)) => cases.push(case),
             Err(e) => errors.extend(e.errors),
         }
@@ -274,8 +280,7 @@ pub const SPHERE_STEPS_PER_SECOND: f64 = 4.6e6;
 pub fn cost_upper_bound(case: &Case) -> f64 {
     let mut duration = case.duration;
     if let Some(e) = &case.experiment {
-        duration =
-            duration.min(e.fill_time_limit + e.discharge_time_limit + e.settle_time_limit);
+        duration = duration.min(e.fill_time_limit + e.discharge_time_limit + e.settle_time_limit);
     }
     let steps = (duration / case.settings.time_step).ceil();
     let shapes = &case.world.shapes;
@@ -344,7 +349,7 @@ mod tests {
         };
         let points = grid_points(&grid, "sweep", 0, &[]);
         assert_eq!(points.len(), 6);
-        assert_eq!(points[1].describe(), "a.x = 1.0, b.y = 20.0");
+        assert_eq!(points[1].describe(), "a.x = 1, b.y = 20");
         assert_eq!(points[3].values[0].1, toml::Value::Float(2.0));
         let with_experiment: Vec<usize> = points
             .iter()

@@ -51,12 +51,25 @@ fn value_of(point: &Point, name: &str) -> String {
         .map_or(String::new(), |(_, v)| display_value(v))
 }
 
+/// A value as people read it: floats to six significant digits.
+fn short_of(point: &Point, name: &str) -> String {
+    point
+        .values
+        .iter()
+        .find(|(n, _)| n == name)
+        .map_or(String::new(), |(_, v)| super::file::short_value(v))
+}
+
 fn num(v: Option<f64>) -> String {
     v.map_or(String::new(), |x| format!("{x}"))
 }
 
 /// `runs.csv`: one row per run (finished or not yet).
-pub fn runs_csv(points: &[Point], results: &[Option<RunResult>], runs: &[super::plan::Run]) -> String {
+pub fn runs_csv(
+    points: &[Point],
+    results: &[Option<RunResult>],
+    runs: &[super::plan::Run],
+) -> String {
     let names = parameter_names(points);
     let mut header: Vec<String> = ["run", "stage", "point", "repeat", "seed"]
         .iter()
@@ -262,14 +275,19 @@ impl Html {
     pub fn facts(&mut self, rows: &[(&str, String)]) {
         self.body.push_str("<table class=\"facts\">\n");
         for (k, v) in rows {
-            let _ = writeln!(self.body, "<tr><th>{}</th><td>{}</td></tr>", escape(k), escape(v));
+            let _ = writeln!(
+                self.body,
+                "<tr><th>{}</th><td>{}</td></tr>",
+                escape(k),
+                escape(v)
+            );
         }
         self.body.push_str("</table>\n");
     }
 
     /// A table with a header row; `bad` marks rows to highlight.
     pub fn table(&mut self, header: &[String], rows: &[(Vec<String>, bool)]) {
-        self.body.push_str("<table>\n<tr>");
+        self.body.push_str("<div class=\"wide\"><table>\n<tr>");
         for h in header {
             let _ = write!(self.body, "<th>{}</th>", escape(h));
         }
@@ -282,7 +300,7 @@ impl Html {
             }
             self.body.push_str("</tr>\n");
         }
-        self.body.push_str("</table>\n");
+        self.body.push_str("</table></div>\n");
     }
 
     /// An SVG document inlined as a figure.
@@ -324,7 +342,9 @@ h1 { font-size: 1.6em; } h2 { font-size: 1.25em; margin-top: 1.6em; border-botto
 table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.9em; }
 th, td { border: 1px solid #ccc; padding: 0.2em 0.5em; text-align: right; }
 th { background: #f0f0f0; } table.facts th, table.facts td { text-align: left; }
+td { white-space: nowrap; } td:last-child { white-space: normal; text-align: left; }
 tr.bad td { background: #fde8e8; }
+div.wide { overflow-x: auto; }
 figure { margin: 1em 0; } figure svg { max-width: 100%; height: auto; }
 figcaption { font-size: 0.9em; color: #555; }
 pre { background: #f7f7f7; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
@@ -395,7 +415,7 @@ pub fn points_table(html: &mut Html, stats: &[PointStats], alpha: f64) {
         .iter()
         .map(|s| {
             let mut row = vec![s.point.id()];
-            row.extend(names.iter().map(|n| value_of(&s.point, n)));
+            row.extend(names.iter().map(|n| short_of(&s.point, n)));
             let sample = s.sample.as_ref();
             row.push(format!("{} ({})", s.responses.len(), s.runs));
             row.push(fmt(s.mean));
@@ -404,7 +424,11 @@ pub fn points_table(html: &mut Html, stats: &[PointStats], alpha: f64) {
                 format!("{:.2} %", 100.0 * x.coefficient_of_variation)
             }));
             row.push(sample.map_or("–".into(), |x| {
-                format!("[{}, {}]", sig(x.confidence_95.lower), sig(x.confidence_95.upper))
+                format!(
+                    "[{}, {}]",
+                    sig(x.confidence_95.lower),
+                    sig(x.confidence_95.upper)
+                )
             }));
             row.push(s.experiment().map_or("–".into(), experiment_label));
             row.extend(test_text(&s.welch, alpha));
@@ -421,12 +445,7 @@ pub fn points_table(html: &mut Html, stats: &[PointStats], alpha: f64) {
 }
 
 /// The table of runs: parameters, seed, status, response, wall time.
-pub fn runs_table(
-    html: &mut Html,
-    points: &[Point],
-    results: &[RunResult],
-    response: &str,
-) {
+pub fn runs_table(html: &mut Html, points: &[Point], results: &[RunResult], response: &str) {
     let names = parameter_names(points);
     let mut header: Vec<String> = vec!["run".into(), "stage".into()];
     header.extend(names.iter().cloned());
@@ -440,7 +459,7 @@ pub fn runs_table(
         .map(|r| {
             let point = &points[r.run.point];
             let mut row = vec![r.run.id.clone(), point.stage.clone()];
-            row.extend(names.iter().map(|n| value_of(point, n)));
+            row.extend(names.iter().map(|n| short_of(point, n)));
             row.extend([
                 r.run.seed.to_string(),
                 format!(

@@ -17,7 +17,6 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use super::file::display_value;
 use super::plan::{BaseCase, Point, Run};
 use crate::output::write_json_atomic;
 use crate::run::{RunOptions, execute};
@@ -131,7 +130,9 @@ pub fn toml_to_json(v: &toml::Value) -> serde_json::Value {
         toml::Value::Datetime(d) => serde_json::json!(d.to_string()),
         toml::Value::Array(a) => serde_json::Value::Array(a.iter().map(toml_to_json).collect()),
         toml::Value::Table(t) => serde_json::Value::Object(
-            t.iter().map(|(k, v)| (k.clone(), toml_to_json(v))).collect(),
+            t.iter()
+                .map(|(k, v)| (k.clone(), toml_to_json(v)))
+                .collect(),
         ),
     }
 }
@@ -286,9 +287,11 @@ pub fn run_batch(
                     "[{n}/{total}] {} {}{} in {:.1} s; ETA {}",
                     result.run.id,
                     result.status.word(),
-                    result
-                        .response
-                        .map_or(String::new(), |v| format!(" ({} = {})", opts.response, super::report::sig(v))),
+                    result.response.map_or(String::new(), |v| format!(
+                        " ({} = {})",
+                        opts.response,
+                        super::report::sig(v)
+                    )),
                     result.wall_time,
                     super::plan::duration_words(eta)
                 );
@@ -303,7 +306,7 @@ pub fn run_batch(
     };
     std::thread::scope(|s| {
         for _ in 0..opts.jobs.clamp(1, total.max(1)) {
-            s.spawn(&worker);
+            s.spawn(worker);
         }
     });
     bar.finish_and_clear();
@@ -372,11 +375,6 @@ fn run_one(base: &BaseCase, point: &Point, run: &Run, opts: &BatchOptions<'_>) -
         ));
     }
     result_of(run, &summary, opts.response, false)
-}
-
-/// `name = value; ...` of a point, for CSV cells.
-pub fn values_cells(point: &Point) -> Vec<String> {
-    point.values.iter().map(|(_, v)| display_value(v)).collect()
 }
 
 #[cfg(test)]
