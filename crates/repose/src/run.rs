@@ -239,7 +239,7 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
                 bar.set_position(sim.world.step.min(total_steps));
                 let rate = sphere_steps / loop_time.as_secs_f64().max(1e-9);
                 bar.set_message(format!(
-                    "{phase}t = {:.4} s of {:.4} s, {} particles, {:.2e} sphere-steps/s",
+                    "{phase}t = {:.4} s (at most {:.4} s), {} particles, {:.2e} sphere-steps/s",
                     sim.world.time,
                     duration,
                     sim.world.bodies.len(),
