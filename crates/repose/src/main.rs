@@ -75,6 +75,14 @@ fn main() -> ExitCode {
                         if let Some(e) = &s.experiment {
                             print_experiment(e, &outcome.out_dir);
                         }
+                        let pvd = outcome.out_dir.join("vtk/particles.pvd");
+                        if pvd.exists() {
+                            println!(
+                                "ParaView: open {} and {}",
+                                pvd.display(),
+                                outcome.out_dir.join("vtk/walls.pvd").display()
+                            );
+                        }
                         println!("outputs in {}", outcome.out_dir.display());
                     }
                     match outcome.instability {
