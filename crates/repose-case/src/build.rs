@@ -19,7 +19,7 @@ use repose_dem::material::{Interaction, Material, PairTable};
 use repose_dem::region::Region;
 use repose_dem::shape::Shape;
 use repose_dem::sink::{Sink, SinkRule};
-use repose_dem::stepper::StepSettings;
+use repose_dem::stepper::{Simulation, StepSettings};
 use repose_dem::timestep::rayleigh_time;
 use repose_dem::walls::{Cone, Cylinder, Disk, Plane, Side, WallGeometry};
 use repose_dem::world::{BodyState, ContactMass, Removal, Wall, World};
@@ -142,6 +142,21 @@ pub struct Case {
     pub resolved: CaseFile,
     /// [`Self::resolved`] as TOML, with a header giving the derived time step.
     pub resolved_toml: String,
+}
+
+impl Case {
+    /// Moves the world, the factories and the sinks into a [`Simulation`] ready to step, leaving
+    /// an empty world behind (the rest of the case — name, seed, outputs, experiment — stays for
+    /// the summary). The factories were prepared when the case was built, so this fails only if
+    /// the world was changed since.
+    pub fn take_simulation(&mut self) -> Result<Simulation, FactoryError> {
+        let mut sim = Simulation::new(std::mem::take(&mut self.world), self.settings);
+        for factory in std::mem::take(&mut self.factories) {
+            sim.add_factory(factory)?;
+        }
+        sim.sinks = std::mem::take(&mut self.sinks);
+        Ok(sim)
+    }
 }
 
 /// The contact model of `[contact]`.

@@ -346,14 +346,8 @@ impl Simulation {
                     after,
                 }) => {
                     t >= after && {
-                        let e = *ke_per_mass.get_or_insert_with(|| {
-                            let m = self.world.total_mass();
-                            if m > 0.0 {
-                                self.world.kinetic_energy() / m
-                            } else {
-                                0.0
-                            }
-                        });
+                        let e = *ke_per_mass
+                            .get_or_insert_with(|| self.world.kinetic_energy_per_mass());
                         e < kinetic_energy_per_mass
                     }
                 }
@@ -613,6 +607,28 @@ impl Simulation {
         }
         crate::health::check(&self.world, &self.neighbors, limit, check_nan)
     }
+}
+
+/// Candidate pairs per sphere assumed by [`estimated_memory_bytes`]: a dense packing with the
+/// default skin (the dense-column benchmark has 3.1) plus a margin [-].
+pub const ESTIMATED_PAIRS_PER_SPHERE: f64 = 3.5;
+
+/// The memory [`Simulation::memory_bytes`] will report for `spheres` component spheres in
+/// `bodies` bodies in a dense packing, from the sizes of the stores' entries [bytes].
+pub fn estimated_memory_bytes(spheres: usize, bodies: usize) -> usize {
+    use crate::world::{Bodies, Spheres};
+    // One entry of each store, measured rather than listed again.
+    let mut s = Spheres::default();
+    s.reserve_exact(1);
+    let mut b = Bodies::default();
+    b.reserve_exact(1);
+    let per_pair = std::mem::size_of::<PairContact>() + 2 * std::mem::size_of::<u32>();
+    // Neighbour-list entries per sphere besides the pairs: reference position and id, cell index,
+    // sorted index, two offsets, about two grid cells.
+    let per_sphere_lists = std::mem::size_of::<DVec3>() + 7 * std::mem::size_of::<u32>();
+    spheres * (s.memory_bytes() + per_sphere_lists)
+        + bodies * b.memory_bytes()
+        + (spheres as f64 * ESTIMATED_PAIRS_PER_SPHERE * per_pair as f64) as usize
 }
 
 /// Whether the principal moments are equal (a sphere), so that ω = L/I in any frame.

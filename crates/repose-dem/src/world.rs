@@ -292,6 +292,19 @@ pub struct BodyState {
     pub orientation: DQuat,
 }
 
+impl Default for World {
+    /// A world with nothing in it (no materials, no gravity): a placeholder to move a world out of.
+    fn default() -> Self {
+        World::new(
+            Vec::new(),
+            PairTable::default(),
+            Vec::new(),
+            ContactModel::default(),
+            DVec3::ZERO,
+        )
+    }
+}
+
 impl World {
     /// An empty world with the given materials, resolved pair table, shapes and model.
     pub fn new(
@@ -459,6 +472,17 @@ impl World {
                     + 0.5 * b.omega[i].dot(b.angular_momentum[i])
             })
             .sum()
+    }
+
+    /// Mean kinetic energy per unit mass of the bodies, the rest measure of walls removed at rest
+    /// and of the piling test's phases; 0 without bodies [J/kg].
+    pub fn kinetic_energy_per_mass(&self) -> f64 {
+        let m = self.total_mass();
+        if m > 0.0 {
+            self.kinetic_energy() / m
+        } else {
+            0.0
+        }
     }
 
     /// Total mass of the bodies [kg].

@@ -109,8 +109,7 @@ pub struct FunnelOutcome {
 /// Mean kinetic energy per unit mass [J/kg] and the largest body speed [m/s].
 pub fn motion(sim: &Simulation) -> (f64, f64) {
     let w = &sim.world;
-    let m = w.total_mass();
-    let e = if m > 0.0 { w.kinetic_energy() / m } else { 0.0 };
+    let e = w.kinetic_energy_per_mass();
     let v = w
         .bodies
         .velocity

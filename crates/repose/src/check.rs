@@ -9,11 +9,6 @@ use repose_dem::region::Region;
 use repose_dem::sink::SinkRule;
 use repose_dem::walls::{Side, WallGeometry};
 
-/// Bytes of memory per component sphere in the time loop, measured on the dense-column
-/// benchmark (sphere and body stores, about 3 candidate pairs per sphere with history and result
-/// buffers, neighbour grid); see docs/performance.md.
-const BYTES_PER_SPHERE: f64 = 900.0;
-
 /// The report `repose check` prints.
 pub fn report(case: &Case) -> String {
     let w = &case.world;
@@ -225,7 +220,8 @@ pub fn report(case: &Case) -> String {
             e.fill_time_limit, e.discharge_time_limit, e.settle_time_limit, case.duration
         );
     }
-    // Spheres the factories will add, at the mean spheres per body of their mixes.
+    // Bodies and spheres the factories will add, at the mean spheres per body of their mixes.
+    let inserted_bodies: usize = case.factories.iter().map(|f| f.spec().count).sum();
     let inserted: f64 = case
         .factories
         .iter()
@@ -244,7 +240,11 @@ pub fn report(case: &Case) -> String {
     let _ = writeln!(
         out,
         "  estimated memory {:.1} MB{}",
-        BYTES_PER_SPHERE * (w.spheres.len() as f64 + inserted) / 1e6,
+        repose_dem::stepper::estimated_memory_bytes(
+            w.spheres.len() + inserted as usize,
+            w.bodies.len() + inserted_bodies,
+        ) as f64
+            / 1e6,
         if inserted > 0.0 {
             format!(" (with the {inserted:.0} spheres the factories insert)")
         } else {

@@ -210,47 +210,39 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
         progress_bar(opts.progress, total_steps)
     };
 
-    let world = std::mem::replace(
-        &mut case.world,
-        repose_dem::world::World::new(
-            Vec::new(),
-            Default::default(),
-            Vec::new(),
-            Default::default(),
-            repose_dem::glam::DVec3::ZERO,
-        ),
-    );
-    let mut sim = Simulation::new(world, case.settings);
-    for factory in std::mem::take(&mut case.factories) {
-        sim.add_factory(factory)
-            .context("a factory could not be prepared")?;
-    }
-    sim.sinks = std::mem::take(&mut case.sinks);
+    let mut sim = case
+        .take_simulation()
+        .context("a factory could not be prepared")?;
 
     let mut sphere_steps = 0.0f64;
     let mut loop_time = Duration::ZERO;
     let experiment = case.experiment.clone();
-    let mut after_step =
-        |sim: &Simulation, phase: &str, spheres: f64, step_time: Duration| -> Result<()> {
-            loop_time += step_time;
-            sphere_steps += spheres;
-            outputs.write(sim, false)?;
-            if sim.world.step.is_multiple_of(256) {
-                bar.set_position(sim.world.step.min(total_steps));
-                let rate = sphere_steps / loop_time.as_secs_f64().max(1e-9);
-                bar.set_message(format!(
-                    "{phase}t = {:.4} s (at most {:.4} s), {} particles, {:.2e} sphere-steps/s",
-                    sim.world.time,
-                    duration,
-                    sim.world.bodies.len(),
-                    rate
-                ));
-            }
-            Ok(())
-        };
+    let mut after_step = |sim: &Simulation,
+                          phase: &str,
+                          spheres: f64,
+                          step_time: Duration|
+     -> Result<()> {
+        loop_time += step_time;
+        sphere_steps += spheres;
+        outputs.write(sim, false)?;
+        if sim.world.step.is_multiple_of(256) {
+            bar.set_position(sim.world.step.min(total_steps));
+            let rate = sphere_steps / loop_time.as_secs_f64().max(1e-9);
+            let sep = if phase.is_empty() { "" } else { ": " };
+            bar.set_message(format!(
+                "{phase}{sep}t = {:.4} s (at most {:.4} s), {} particles, {:.2e} sphere-steps/s",
+                sim.world.time,
+                duration,
+                sim.world.bodies.len(),
+                rate
+            ));
+        }
+        Ok(())
+    };
     let mut last = Instant::now();
     let (instability, funnel, io_result) = pool.install(|| {
-        if let Err(e) = outputs_initial(&mut after_step, &sim) {
+        // The outputs at t = 0.
+        if let Err(e) = after_step(&sim, "", 0.0, Duration::ZERO) {
             return (None, None, Err(e));
         }
         match &experiment {
@@ -272,15 +264,12 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
             Some(exp) => {
                 let phases = crate::experiment::phases(exp, duration);
                 let result = repose_lab::funnel::run(&mut sim, &phases, |sim, phase| {
-                    let now = Instant::now();
-                    let elapsed = now - last;
-                    last = now;
-                    after_step(
-                        sim,
-                        &format!("{phase}: "),
-                        sim.world.spheres.len() as f64,
-                        elapsed,
-                    )
+                    // The step's time: since the end of the previous callback, so that writing
+                    // outputs does not count towards the throughput (as for a plain run).
+                    let elapsed = last.elapsed();
+                    let r = after_step(sim, phase, sim.world.spheres.len() as f64, elapsed);
+                    last = Instant::now();
+                    r
                 });
                 match result {
                     Ok(outcome) => {
@@ -346,14 +335,6 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
         out_dir,
         instability,
     })
-}
-
-/// The outputs at t = 0.
-fn outputs_initial(
-    after_step: &mut impl FnMut(&Simulation, &str, f64, Duration) -> Result<()>,
-    sim: &Simulation,
-) -> Result<()> {
-    after_step(sim, "", 0.0, Duration::ZERO)
 }
 
 fn spinner(enabled: bool) -> ProgressBar {

@@ -6,7 +6,6 @@
 
 use std::path::Path;
 
-use repose_dem::stepper::Simulation;
 use repose_lab::bulk::bulk_density;
 
 fn pour(case: &str) -> repose_lab::bulk::BulkDensity {
@@ -14,20 +13,7 @@ fn pour(case: &str) -> repose_lab::bulk::BulkDensity {
         .join("../../cases/examples")
         .join(case);
     let mut case = repose_case::load(&path).expect("the case loads");
-    let world = std::mem::replace(
-        &mut case.world,
-        repose_dem::world::World::new(
-            Vec::new(),
-            Default::default(),
-            Vec::new(),
-            Default::default(),
-            repose_dem::glam::DVec3::ZERO,
-        ),
-    );
-    let mut sim = Simulation::new(world, case.settings);
-    for f in std::mem::take(&mut case.factories) {
-        sim.add_factory(f).unwrap();
-    }
+    let mut sim = case.take_simulation().unwrap();
     while sim.world.time < case.duration {
         sim.step().expect("stable");
     }
