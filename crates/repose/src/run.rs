@@ -217,28 +217,25 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
     let mut sphere_steps = 0.0f64;
     let mut loop_time = Duration::ZERO;
     let experiment = case.experiment.clone();
-    let mut after_step = |sim: &Simulation,
-                          phase: &str,
-                          spheres: f64,
-                          step_time: Duration|
-     -> Result<()> {
-        loop_time += step_time;
-        sphere_steps += spheres;
-        outputs.write(sim, false)?;
-        if sim.world.step.is_multiple_of(256) {
-            bar.set_position(sim.world.step.min(total_steps));
-            let rate = sphere_steps / loop_time.as_secs_f64().max(1e-9);
-            let sep = if phase.is_empty() { "" } else { ": " };
-            bar.set_message(format!(
+    let mut after_step =
+        |sim: &Simulation, phase: &str, spheres: f64, step_time: Duration| -> Result<()> {
+            loop_time += step_time;
+            sphere_steps += spheres;
+            outputs.write(sim, false)?;
+            if sim.world.step.is_multiple_of(256) {
+                bar.set_position(sim.world.step.min(total_steps));
+                let rate = sphere_steps / loop_time.as_secs_f64().max(1e-9);
+                let sep = if phase.is_empty() { "" } else { ": " };
+                bar.set_message(format!(
                 "{phase}{sep}t = {:.4} s (at most {:.4} s), {} particles, {:.2e} sphere-steps/s",
                 sim.world.time,
                 duration,
                 sim.world.bodies.len(),
                 rate
             ));
-        }
-        Ok(())
-    };
+            }
+            Ok(())
+        };
     let mut last = Instant::now();
     let (instability, funnel, io_result) = pool.install(|| {
         // The outputs at t = 0.
