@@ -910,6 +910,7 @@ pub(crate) fn build(
             skin,
             max_overlap_fraction: file.simulation.max_overlap_fraction,
             check_every: CHECK_EVERY,
+            sort_every: file.simulation.sort_every,
         },
         duration: file.simulation.duration.si(),
         seed: file.simulation.seed,

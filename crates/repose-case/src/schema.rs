@@ -20,6 +20,7 @@
 //! | `seed` | integer ≥ 0 | 1 |
 //! | `skin` | q, length > 0 (neighbour skin) | 0.1 × smallest sphere diameter |
 //! | `max_overlap_fraction` | (0, 1] (instability threshold) | 0.2 |
+//! | `sort_every` | integer ≥ 0, steps between spatial reorderings; 0: never | 1000 |
 //! | `[contact]` | | required |
 //! | `normal` | `"hertz"` | `"hertz"` |
 //! | `tangential` | `"mindlin-no-slip"`, `"mindlin-deresiewicz"` | required |
@@ -184,6 +185,14 @@ pub struct Simulation {
     /// in (0, 1] (default 0.2) [-].
     #[serde(default = "default_max_overlap_fraction")]
     pub max_overlap_fraction: f64,
+    /// Steps between spatial reorderings of the particles in memory, for cache locality (as
+    /// LAMMPS `atom_modify sort`); 0: never (default 1000) [-].
+    #[serde(default = "default_sort_every")]
+    pub sort_every: u64,
+}
+
+fn default_sort_every() -> u64 {
+    1000
 }
 
 fn default_time_step_fraction() -> f64 {

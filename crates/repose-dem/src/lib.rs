@@ -17,6 +17,7 @@ pub mod neighbors;
 pub mod region;
 pub mod shape;
 pub mod sink;
+pub mod spatial_order;
 pub mod stepper;
 pub mod timestep;
 pub mod walls;

@@ -78,6 +78,7 @@ pub struct NeighborList {
     cell_of: Vec<u32>,
     cell_start: Vec<u32>,
     sorted: Vec<u32>,
+    uid_index: Vec<u32>,
 }
 
 type PairKey = (u32, u32);
@@ -130,7 +131,8 @@ impl NeighborList {
                 + self.reference_uids.capacity()
                 + self.cell_of.capacity()
                 + self.cell_start.capacity()
-                + self.sorted.capacity())
+                + self.sorted.capacity()
+                + self.uid_index.capacity())
                 * size_of::<u32>()
             + (self.reference.capacity() + self.wall_reference.capacity()) * size_of::<DVec3>()
     }
@@ -146,17 +148,51 @@ impl NeighborList {
         let s = &world.spheres;
         let n = s.len();
 
-        // History of the contacts that were touching, keyed by (uid_i, uid_j).
+        // Where each sphere of the last build is now (u32::MAX: removed): the identity unless
+        // spheres were removed, added or reordered since, then found through the stable uids.
+        let moved = self.reference_uids.as_slice() != s.uid.as_slice();
+        if moved {
+            let max_uid = s.uid.iter().chain(&self.reference_uids).copied().max();
+            self.uid_index.clear();
+            self.uid_index
+                .resize(max_uid.map_or(0, |u| u as usize + 1), u32::MAX);
+            for (k, &u) in s.uid.iter().enumerate() {
+                self.uid_index[u as usize] = k as u32;
+            }
+        }
+        let uid_index = &self.uid_index;
+        let reference_uids = &self.reference_uids;
+        let now = |old: u32| -> u32 {
+            if moved {
+                reference_uids
+                    .get(old as usize)
+                    .map_or(u32::MAX, |&u| uid_index[u as usize])
+            } else {
+                old
+            }
+        };
+
+        // History of the contacts that were touching, keyed by the current (i, j), i < j; a pair
+        // whose spheres swapped order is the same contact seen from the other side, and its
+        // history vectors change sign.
         let mut old_pairs: Vec<(PairKey, ContactHistory)> = self
             .pairs
             .iter()
             .filter(|p| p.history != ContactHistory::default())
             .filter_map(|p| {
-                let (ui, uj) = (
-                    *self.reference_uids.get(p.i as usize)?,
-                    *self.reference_uids.get(p.j as usize)?,
-                );
-                Some(((ui, uj), p.history))
+                let (a, b) = (now(p.i), now(p.j));
+                if a == u32::MAX || b == u32::MAX {
+                    None
+                } else if a < b {
+                    Some(((a, b), p.history))
+                } else {
+                    let h = p.history;
+                    let flipped = ContactHistory {
+                        tangential: -h.tangential,
+                        rolling: -h.rolling,
+                    };
+                    Some(((b, a), flipped))
+                }
             })
             .collect();
         old_pairs.sort_unstable_by_key(|e| e.0);
@@ -165,59 +201,28 @@ impl NeighborList {
             .iter()
             .filter(|c| c.history != ContactHistory::default())
             .filter_map(|c| {
-                let u = *self.reference_uids.get(c.sphere as usize)?;
-                Some(((u, c.wall, c.feature), c.history))
+                let k = now(c.sphere);
+                (k != u32::MAX).then_some(((k, c.wall, c.feature), c.history))
             })
             .collect();
         old_walls.sort_unstable_by_key(|e| e.0);
 
+        // The new pairs come out sorted by (i, j): a merge join finds the history in linear time.
         self.build_pairs(world);
-        // Spheres keep their order and new ones get larger ids, so the new lists come out in
-        // increasing key order like the old ones: a merge join finds the history in linear time.
-        // (A binary search, which also finds a contact seen from the other side, is the fallback.)
-        let keys_ascending = self.pairs.windows(2).all(|w| {
-            (s.uid[w[0].i as usize], s.uid[w[0].j as usize])
-                < (s.uid[w[1].i as usize], s.uid[w[1].j as usize])
-        });
-        if keys_ascending {
-            let mut k = 0;
-            for p in &mut self.pairs {
-                let key = (s.uid[p.i as usize], s.uid[p.j as usize]);
-                while k < old_pairs.len() && old_pairs[k].0 < key {
-                    k += 1;
-                }
-                if k < old_pairs.len() && old_pairs[k].0 == key {
-                    p.history = old_pairs[k].1;
-                }
-            }
-        } else {
-            for p in &mut self.pairs {
-                let (ui, uj) = (s.uid[p.i as usize], s.uid[p.j as usize]);
-                if let Ok(k) = old_pairs.binary_search_by_key(&(ui, uj), |e| e.0) {
-                    p.history = old_pairs[k].1;
-                } else if let Ok(k) = old_pairs.binary_search_by_key(&(uj, ui), |e| e.0) {
-                    // Same contact seen from the other side: the history vectors change sign.
-                    let h = old_pairs[k].1;
-                    p.history = ContactHistory {
-                        tangential: -h.tangential,
-                        rolling: -h.rolling,
-                    };
-                }
-            }
-        }
-        self.build_walls(world);
         let mut k = 0;
-        let mut previous = None;
-        for c in &mut self.walls {
-            let key = (s.uid[c.sphere as usize], c.wall, c.feature);
-            if previous.is_some_and(|p| p >= key) {
-                k = 0; // not ascending (never expected): restart the scan
-            }
-            previous = Some(key);
-            while k < old_walls.len() && old_walls[k].0 < key {
+        for p in &mut self.pairs {
+            let key = (p.i, p.j);
+            while k < old_pairs.len() && old_pairs[k].0 < key {
                 k += 1;
             }
-            if k < old_walls.len() && old_walls[k].0 == key {
+            if k < old_pairs.len() && old_pairs[k].0 == key {
+                p.history = old_pairs[k].1;
+            }
+        }
+        // Wall contacts are sorted by sphere but not always by feature within one: a search.
+        self.build_walls(world);
+        for c in &mut self.walls {
+            if let Ok(k) = old_walls.binary_search_by_key(&(c.sphere, c.wall, c.feature), |e| e.0) {
                 c.history = old_walls[k].1;
             }
         }

@@ -41,6 +41,9 @@ pub struct StepSettings {
     pub max_overlap_fraction: f64,
     /// Steps between NaN checks, wall-removal checks and sink checks.
     pub check_every: u64,
+    /// Steps between spatial reorderings of the bodies in memory, done at the next neighbour
+    /// rebuild ([`crate::spatial_order`]); 0: never.
+    pub sort_every: u64,
 }
 
 /// Wall-clock time spent in each stage of the step, accumulated over the run [s].
@@ -90,6 +93,8 @@ pub struct Simulation {
     /// Particle sinks, run at the start of every `check_every`-th step.
     pub sinks: Vec<Sink>,
     forces_ready: bool,
+    /// Step of the last spatial reordering.
+    last_sort: Option<u64>,
     /// Scratch of the sink stage: which bodies go.
     remove_scratch: Vec<bool>,
 }
@@ -111,6 +116,7 @@ impl Simulation {
             factories: Vec::new(),
             sinks: Vec::new(),
             forces_ready: false,
+            last_sort: None,
             remove_scratch: Vec::new(),
         }
     }
@@ -403,10 +409,35 @@ impl Simulation {
     }
 
     fn rebuild_neighbors(&mut self) {
+        self.sort_if_due();
         self.neighbors.rebuild(&self.world);
         if self.wall_forces.len() != self.world.walls.len() {
             self.wall_forces = vec![DVec3::ZERO; self.world.walls.len()];
         }
+    }
+
+    /// Reorders the bodies along a space-filling curve when `sort_every` steps have passed since
+    /// the last time; called just before a neighbour rebuild, which re-finds every contact and
+    /// its history through the spheres' stable uids.
+    fn sort_if_due(&mut self) {
+        let every = self.settings.sort_every;
+        let step = self.world.step;
+        if every == 0 || self.last_sort.is_some_and(|last| step < last + every) {
+            return;
+        }
+        self.last_sort = Some(step);
+        let max_r = self
+            .world
+            .spheres
+            .radius
+            .iter()
+            .copied()
+            .fold(0.0, f64::max);
+        if self.world.bodies.len() < 2 || max_r <= 0.0 {
+            return;
+        }
+        let order = crate::spatial_order::spatial_order(&self.world.bodies.position, 2.0 * max_r);
+        self.world.reorder_bodies(&order);
     }
 
     /// All contact forces, then per-sphere and per-body sums (with gravity); contact histories

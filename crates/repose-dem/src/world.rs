@@ -463,6 +463,62 @@ impl World {
         nb - self.bodies.len()
     }
 
+    /// Puts the bodies in the order `order` (new index k holds old body `order[k]`, a permutation
+    /// of 0..N), their spheres with them, contiguous in the new body order. Ids and uids travel
+    /// with their bodies and spheres; only indices change.
+    pub fn reorder_bodies(&mut self, order: &[u32]) {
+        debug_assert_eq!(order.len(), self.bodies.len());
+        // In place of the old contents, so the stores keep the room reserved for insertions.
+        fn permuted<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
+            let new: Vec<T> = order.iter().map(|&k| v[k as usize]).collect();
+            v.clear();
+            v.extend_from_slice(&new);
+        }
+        // The spheres in the new order: each body's run of spheres, bodies in the new order.
+        let b = &self.bodies;
+        let mut sphere_order = Vec::with_capacity(self.spheres.len());
+        for &k in order {
+            let first = b.first_sphere[k as usize];
+            sphere_order.extend(first..first + b.sphere_count[k as usize]);
+        }
+        let b = &mut self.bodies;
+        permuted(&mut b.position, order);
+        permuted(&mut b.velocity, order);
+        permuted(&mut b.orientation, order);
+        permuted(&mut b.angular_momentum, order);
+        permuted(&mut b.omega, order);
+        permuted(&mut b.mass, order);
+        permuted(&mut b.inertia, order);
+        permuted(&mut b.inverse_mass, order);
+        permuted(&mut b.inverse_inertia, order);
+        permuted(&mut b.sphere_count, order);
+        permuted(&mut b.shape, order);
+        permuted(&mut b.material, order);
+        permuted(&mut b.id, order);
+        permuted(&mut b.force, order);
+        permuted(&mut b.torque, order);
+        let s = &mut self.spheres;
+        let o = &sphere_order;
+        permuted(&mut s.position, o);
+        permuted(&mut s.velocity, o);
+        permuted(&mut s.omega, o);
+        permuted(&mut s.omega_unit, o);
+        permuted(&mut s.arm, o);
+        permuted(&mut s.offset, o);
+        permuted(&mut s.radius, o);
+        permuted(&mut s.contact_mass, o);
+        permuted(&mut s.material, o);
+        permuted(&mut s.uid, o);
+        let mut first = 0u32;
+        b.first_sphere.clear();
+        s.body.clear();
+        for (k, &c) in b.sphere_count.iter().enumerate() {
+            b.first_sphere.push(first);
+            s.body.extend(std::iter::repeat_n(k as u32, c as usize));
+            first += c;
+        }
+    }
+
     /// Total kinetic energy, translational and rotational [J].
     pub fn kinetic_energy(&self) -> f64 {
         let b = &self.bodies;

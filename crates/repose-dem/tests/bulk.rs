@@ -123,69 +123,97 @@ fn elastic_collisions_conserve_energy() {
     );
 }
 
-/// Frictional spheres poured into a box with rolling friction, run for a while on 1, 2 and 3
-/// threads: every position and velocity is bitwise identical (STYLE.md: contact-indexed buffers
-/// reduced in a fixed order).
-#[test]
-fn results_do_not_depend_on_thread_count() {
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let r = 3e-3;
-            let p = material("pellet", 1227.0, 7.333e7, 0.3);
-            let steel = material("steel", 7800.0, 2e11, 0.3);
-            let mut w = world(
-                p,
-                steel,
-                interaction(0.62, 0.49, 0.02),
-                interaction(0.5, 0.2, 0.02),
-                &[r, 0.8 * r],
-                ContactModel::default(),
-                DVec3::new(0.0, 0.0, -9.81),
-            );
-            let mut rng = Lcg(11);
-            for a in 0..12 {
-                for b in 0..12 {
-                    for c in 0..20 {
-                        let x = DVec3::new(a as f64, b as f64, c as f64) * 0.0065
-                            - DVec3::new(0.036, 0.036, 0.0)
-                            + DVec3::new(rng.next(), rng.next(), rng.next()) * 1e-4;
-                        let v = DVec3::new(rng.next() - 0.5, rng.next() - 0.5, 0.0);
-                        add_sphere(
-                            &mut w,
-                            (a + b + c) % 2,
-                            x + DVec3::Z * 0.005,
-                            v,
-                            DVec3::ZERO,
-                        );
-                    }
+/// Frictional spheres of two sizes and two materials poured into an open box with rolling
+/// friction, run for `steps` on `threads` threads with spatial reordering every `sort_every`
+/// steps; returns (body id, position, velocity, angular velocity) in id order.
+fn pour(threads: usize, sort_every: u64, steps: usize) -> Vec<(u32, DVec3, DVec3, DVec3)> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let r = 3e-3;
+        let p = material("pellet", 1227.0, 7.333e7, 0.3);
+        let steel = material("steel", 7800.0, 2e11, 0.3);
+        let mut w = world(
+            p,
+            steel,
+            interaction(0.62, 0.49, 0.02),
+            interaction(0.5, 0.2, 0.02),
+            &[r, 0.8 * r],
+            ContactModel::default(),
+            DVec3::new(0.0, 0.0, -9.81),
+        );
+        let mut rng = Lcg(11);
+        for a in 0..12 {
+            for b in 0..12 {
+                for c in 0..20 {
+                    let x = DVec3::new(a as f64, b as f64, c as f64) * 0.0065
+                        - DVec3::new(0.036, 0.036, 0.0)
+                        + DVec3::new(rng.next(), rng.next(), rng.next()) * 1e-4;
+                    let v = DVec3::new(rng.next() - 0.5, rng.next() - 0.5, 0.0);
+                    add_sphere(
+                        &mut w,
+                        (a + b + c) % 2,
+                        x + DVec3::Z * 0.005,
+                        v,
+                        DVec3::ZERO,
+                    );
                 }
             }
-            // An open-topped box: floor at z = 0 and four sides at ±45 mm.
-            add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
-            for n in [DVec3::X, DVec3::Y, -DVec3::X, -DVec3::Y] {
-                add_wall(&mut w, "side", plane_geometry(-n * 0.045, n));
-            }
-            let mut sim = simulation(w, 1e-5, 3e-4);
-            for _ in 0..3000 {
-                sim.step().unwrap();
-            }
-            (
-                sim.world.bodies.position.clone(),
-                sim.world.bodies.velocity.clone(),
-                sim.world.bodies.omega.clone(),
-            )
-        })
-    };
-    let one = run(1);
+        }
+        // An open-topped box: floor at z = 0 and four sides at ±45 mm.
+        add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
+        for n in [DVec3::X, DVec3::Y, -DVec3::X, -DVec3::Y] {
+            add_wall(&mut w, "side", plane_geometry(-n * 0.045, n));
+        }
+        let mut sim = simulation(w, 1e-5, 3e-4);
+        sim.settings.sort_every = sort_every;
+        for _ in 0..steps {
+            sim.step().unwrap();
+        }
+        let b = &sim.world.bodies;
+        let mut out: Vec<_> = (0..b.len())
+            .map(|k| (b.id[k], b.position[k], b.velocity[k], b.omega[k]))
+            .collect();
+        out.sort_by_key(|e| e.0);
+        out
+    })
+}
+
+/// The pour on 1, 2 and 3 threads (with spatial reordering every 1000 steps, the default):
+/// every position and velocity is bitwise identical (STYLE.md: contact-indexed buffers reduced
+/// in a fixed order).
+#[test]
+fn results_do_not_depend_on_thread_count() {
+    let one = pour(1, 1000, 3000);
     for threads in [2, 3] {
-        let other = run(threads);
+        let other = pour(threads, 1000, 3000);
         assert!(
             one == other,
             "results differ between 1 and {threads} threads"
         );
     }
+}
+
+/// Reordering the bodies in memory at every neighbour rebuild changes only the order of the
+/// force sums: after 2000 steps of the pour (about 10 rebuilds, each one reordering 2880 bodies
+/// and re-finding every contact's spring through the sphere uids, pairs whose spheres swap order
+/// included) the bodies are where they are without reordering to 1e-9 m, a thousandth of a
+/// micrometre. A lost or mis-signed spring moves a sphere by micrometres within a few steps.
+#[test]
+fn spatial_reordering_keeps_contact_histories() {
+    let plain = pour(1, 0, 2000);
+    let sorted = pour(1, 1, 2000);
+    assert_eq!(plain.len(), sorted.len());
+    let worst = plain
+        .iter()
+        .zip(&sorted)
+        .map(|(a, b)| {
+            assert_eq!(a.0, b.0);
+            (a.1 - b.1).length()
+        })
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-9, "positions differ by up to {worst} m");
+    assert!(plain != sorted, "reordering changed nothing: was it done?");
 }

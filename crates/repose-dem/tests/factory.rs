@@ -366,9 +366,11 @@ fn sink_deletes_fallen_bodies_and_survivors_keep_their_contacts() {
         v
     };
     let before = springs(&sim);
-    let resting_at = sim.world.bodies.position[3];
+    // The chain is body id 3; the stepper may have reordered the bodies in memory.
+    let chain = sim.world.bodies.id.iter().position(|&id| id == 3).unwrap();
+    let resting_at = sim.world.bodies.position[chain];
     assert!(
-        sim.world.bodies.velocity[3].length() < 1e-4,
+        sim.world.bodies.velocity[chain].length() < 1e-4,
         "chain not at rest"
     );
     assert_eq!(
