@@ -13,7 +13,9 @@ use rayon::prelude::*;
 use crate::contact::ContactHistory;
 use crate::world::World;
 
-/// One candidate particle–particle contact and its per-step result.
+/// One candidate particle–particle contact: what the force computation reads and updates (one
+/// 64-byte cache line). Its result is kept apart, in [`PairResult`], which is all the per-body
+/// sums read.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PairContact {
     /// Sphere index i (i < j).
@@ -24,7 +26,12 @@ pub struct PairContact {
     pub effective_mass: f64,
     /// History of the contact law.
     pub history: ContactHistory,
-    /// Force on i this step [N].
+}
+
+/// The result of one candidate pair in the last force computation (zero when apart).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairResult {
+    /// Force on i [N].
     pub force: DVec3,
     /// Torque on i about its centre [N·m].
     pub torque_i: DVec3,
@@ -56,6 +63,8 @@ pub struct NeighborList {
     pub skin: f64,
     /// Candidate pairs, sorted by (i, j).
     pub pairs: Vec<PairContact>,
+    /// Their results, index for index.
+    pub pair_results: Vec<PairResult>,
     /// Candidate wall contacts, sorted by sphere.
     pub walls: Vec<WallContact>,
     /// Per sphere, where its entries start in `adjacency` (length N + 1).
@@ -124,6 +133,7 @@ impl NeighborList {
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
         self.pairs.capacity() * size_of::<PairContact>()
+            + self.pair_results.capacity() * size_of::<PairResult>()
             + self.walls.capacity() * size_of::<WallContact>()
             + (self.adjacency_offsets.capacity()
                 + self.adjacency.capacity()
@@ -209,6 +219,9 @@ impl NeighborList {
 
         // The new pairs come out sorted by (i, j): a merge join finds the history in linear time.
         self.build_pairs(world);
+        self.pair_results.clear();
+        self.pair_results
+            .resize(self.pairs.len(), PairResult::default());
         let mut k = 0;
         for p in &mut self.pairs {
             let key = (p.i, p.j);

@@ -18,7 +18,7 @@ use crate::contact::{self, ContactHistory, ContactInput, ContactModel, Rolling, 
 use crate::factory::{Factory, FactoryError};
 use crate::health::Instability;
 use crate::integrate;
-use crate::neighbors::{NeighborList, PairContact};
+use crate::neighbors::{NeighborList, PairContact, PairResult};
 use crate::sink::Sink;
 use crate::walls::WallTouch;
 use crate::world::{Removal, World};
@@ -237,9 +237,10 @@ impl Simulation {
                     .and_then(|&b| remove.get(b as usize))
                     .copied()
             };
+            let nl = &self.neighbors;
             let touched = !self.forces_ready
-                || self.neighbors.pairs.iter().any(|p| {
-                    (p.force != DVec3::ZERO || p.history != ContactHistory::default())
+                || nl.pairs.iter().zip(&nl.pair_results).any(|(p, r)| {
+                    (r.force != DVec3::ZERO || p.history != ContactHistory::default())
                         && match (gone(p.i), gone(p.j)) {
                             (Some(a), Some(b)) => a != b,
                             _ => true,
@@ -452,14 +453,19 @@ impl Simulation {
     fn compute_pair_forces(&mut self, dt: f64) {
         let world = &self.world;
         let model = world.model;
-        let max_pair = self
-            .neighbors
+        let nl = &mut self.neighbors;
+        let max_pair = nl
             .pairs
             .par_chunks_mut(CHUNK)
-            .map(|chunk| {
+            .zip(nl.pair_results.par_chunks_mut(CHUNK))
+            .map(|(pairs, results)| {
                 let mut worst = 0.0f64;
-                for c in chunk {
-                    worst = worst.max(pair_contact(world, &model, c, dt));
+                for (c, r) in pairs.iter_mut().zip(results) {
+                    // The largest overlap / radius, dividing only when it grows.
+                    let (overlap, radius) = pair_contact(world, &model, c, r, dt);
+                    if overlap > worst * radius {
+                        worst = overlap / radius;
+                    }
                 }
                 worst
             })
@@ -583,7 +589,7 @@ impl Simulation {
                 nl.adjacency_offsets[i + 1] as usize,
             );
             for &entry in &nl.adjacency[a..e] {
-                let p = &nl.pairs[(entry >> 1) as usize];
+                let p = &nl.pair_results[(entry >> 1) as usize];
                 if entry & 1 == 0 {
                     force += p.force;
                     torque += p.torque_i;
@@ -653,7 +659,9 @@ pub fn estimated_memory_bytes(spheres: usize, bodies: usize) -> usize {
     s.reserve_exact(1);
     let mut b = Bodies::default();
     b.reserve_exact(1);
-    let per_pair = std::mem::size_of::<PairContact>() + 2 * std::mem::size_of::<u32>();
+    let per_pair = std::mem::size_of::<PairContact>()
+        + std::mem::size_of::<PairResult>()
+        + 2 * std::mem::size_of::<u32>();
     // Neighbour-list entries per sphere besides the pairs: reference position and id, cell index,
     // sorted index, two offsets, about two grid cells.
     let per_sphere_lists = std::mem::size_of::<DVec3>() + 7 * std::mem::size_of::<u32>();
@@ -695,9 +703,16 @@ fn lever(
     }
 }
 
-/// One particle–particle contact; returns overlap / smaller radius (0 when apart).
+/// One particle–particle contact; returns the overlap and the smaller radius (0 and 1 when apart)
+/// [m].
 #[inline(always)]
-fn pair_contact(world: &World, model: &ContactModel, c: &mut PairContact, dt: f64) -> f64 {
+fn pair_contact(
+    world: &World,
+    model: &ContactModel,
+    c: &mut PairContact,
+    out: &mut PairResult,
+    dt: f64,
+) -> (f64, f64) {
     let s = &world.spheres;
     let (i, j) = (c.i as usize, c.j as usize);
     let d = s.position[i] - s.position[j];
@@ -706,26 +721,27 @@ fn pair_contact(world: &World, model: &ContactModel, c: &mut PairContact, dt: f6
     let dist2 = d.length_squared();
     if dist2 >= sum * sum {
         // Apart: forget the history (writing only when there is something to clear).
-        if c.force != DVec3::ZERO || c.history != ContactHistory::default() {
+        if c.history != ContactHistory::default() {
             c.history = ContactHistory::default();
-            c.force = DVec3::ZERO;
-            c.torque_i = DVec3::ZERO;
-            c.torque_j = DVec3::ZERO;
         }
-        return 0.0;
+        if out.force != DVec3::ZERO {
+            *out = PairResult::default();
+        }
+        return (0.0, 1.0);
     }
     let dist = dist2.sqrt();
-    let n = if dist > 0.0 {
-        d * (1.0 / dist)
+    // One division for both 1/dist and R* = R_iR_j/(R_i + R_j).
+    let (n, r_eff) = if dist > 0.0 {
+        let inv = 1.0 / (dist * sum);
+        (d * (sum * inv), ri * rj * (dist * inv))
     } else {
-        DVec3::Z
+        (DVec3::Z, ri * rj / sum)
     };
     let overlap = sum - dist;
     // Contact point at the middle of the overlap; arms from each centre.
     let (li, lj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
     let ci = -n * li;
     let cj = n * lj;
-    let r_eff = ri * rj / sum;
     let input = ContactInput {
         overlap,
         normal: n,
@@ -751,8 +767,10 @@ fn pair_contact(world: &World, model: &ContactModel, c: &mut PairContact, dt: f6
     };
     let props = world.pairs.get(s.material[i], s.material[j]);
     let res = contact::evaluate(model, props, &input, &mut c.history);
-    c.force = res.force;
-    c.torque_i = ci.cross(res.force) + res.rolling_torque_i;
-    c.torque_j = cj.cross(-res.force) + res.rolling_torque_j;
-    overlap / ri.min(rj)
+    *out = PairResult {
+        force: res.force,
+        torque_i: ci.cross(res.force) + res.rolling_torque_i,
+        torque_j: cj.cross(-res.force) + res.rolling_torque_j,
+    };
+    (overlap, ri.min(rj))
 }

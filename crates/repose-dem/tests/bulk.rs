@@ -102,7 +102,7 @@ fn elastic_collisions_conserve_energy() {
         sim.step().unwrap();
         let touching = sim
             .neighbors
-            .pairs
+            .pair_results
             .iter()
             .filter(|c| c.force != DVec3::ZERO)
             .count()

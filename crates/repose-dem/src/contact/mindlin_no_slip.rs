@@ -23,10 +23,8 @@ pub fn tangential_force(
     xi: &mut DVec3,
 ) -> DVec3 {
     let stiffness = 8.0 * props.effective_shear_modulus * normal.contact_radius;
-    let gamma = 2.0
-        * (5.0f64 / 6.0).sqrt()
-        * props.damping_ratio
-        * (stiffness * input.effective_mass).sqrt();
+    // 2·sqrt(5/6)·ζ·sqrt(S_t m*) = the normal dashpot × sqrt(S_t/S_n), without a square root.
+    let gamma = normal.damping * props.tangential_to_normal_damping;
     *xi = rotate_onto_plane(*xi, input.normal) + v_t * input.dt;
     let trial = -stiffness * *xi - gamma * v_t;
     coulomb_cap(trial, props.sliding_friction * normal.total, stiffness, xi)
