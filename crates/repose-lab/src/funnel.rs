@@ -134,16 +134,42 @@ pub fn in_funnel(sim: &Simulation, outlet_z: f64) -> usize {
         .count()
 }
 
-/// Whether the pile touches the outlet: a body below the outlet, within its radius of the axis,
-/// reaching up to within one sphere diameter of the outlet plane.
+/// Whether the pile reached the outlet when the flow stopped.
 fn pile_at_outlet(sim: &Simulation, phases: &FunnelPhases) -> bool {
     let s = &sim.world.spheres;
-    s.position.iter().zip(&s.radius).any(|(p, r)| {
-        let horizontal = DVec3::new(p.x, p.y, 0.0).length();
-        p.z <= phases.outlet_z
-            && p.z + 3.0 * r >= phases.outlet_z
-            && horizontal <= phases.outlet_radius + r
-    })
+    stack_reaches(
+        &s.position,
+        &s.radius,
+        phases.outlet_z,
+        phases.outlet_radius,
+    )
+}
+
+/// Whether the spheres below a plane at `outlet_z` within `outlet_radius` (plus their radius)
+/// of the vertical axis form one unbroken stack from the lowest of them up to within three
+/// radii of the plane: the pile itself blocks the outlet. An arch that jams the outlet hangs
+/// from it with spheres just below the plane too, but above a gap to the pile's top: a gap
+/// between successive heights in the column wider than the largest sphere's diameter ends the
+/// stack there.
+fn stack_reaches(positions: &[DVec3], radii: &[f64], outlet_z: f64, outlet_radius: f64) -> bool {
+    let mut column: Vec<(f64, f64)> = positions
+        .iter()
+        .zip(radii)
+        .filter(|(p, r)| {
+            p.z <= outlet_z && DVec3::new(p.x, p.y, 0.0).length() <= outlet_radius + **r
+        })
+        .map(|(p, r)| (p.z, *r))
+        .collect();
+    column.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let largest = column.iter().map(|c| c.1).fold(0.0, f64::max);
+    let mut top = None;
+    for (z, r) in column {
+        match top {
+            Some((t, _)) if z - t > 2.0 * largest => break,
+            _ => top = Some((z, r)),
+        }
+    }
+    top.is_some_and(|(z, r)| z + 3.0 * r >= outlet_z)
 }
 
 /// Runs the phases on `sim`. `after_step` is called after every step (outputs, progress); an error
@@ -301,5 +327,45 @@ fn finish(
         phases,
         status,
         left_in_funnel: in_funnel(sim, p.outlet_z),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A column of 3 mm spheres stacked 5 mm apart from z = 3 mm up to `top` [m], and optionally
+    /// an arch of spheres hanging 2–4 mm under an outlet at 105 mm.
+    fn column(top: f64, arch: bool) -> (Vec<DVec3>, Vec<f64>) {
+        let mut p: Vec<DVec3> = (0..)
+            .map(|k| 0.003 + 0.005 * k as f64)
+            .take_while(|z| *z <= top)
+            .map(|z| DVec3::new(0.01, 0.0, z))
+            .collect();
+        if arch {
+            p.extend([
+                DVec3::new(-0.02, 0.0, 0.101),
+                DVec3::new(0.0, 0.01, 0.103),
+                DVec3::new(0.02, 0.0, 0.102),
+            ]);
+        }
+        let r = vec![0.003; p.len()];
+        (p, r)
+    }
+
+    #[test]
+    fn a_pile_up_to_the_outlet_is_told_from_an_arch_above_a_low_pile() {
+        let (outlet_z, outlet_r) = (0.105, 0.03);
+        // The pile itself reaches the outlet (with or without spheres jammed in it).
+        let (p, r) = column(0.1, false);
+        assert!(stack_reaches(&p, &r, outlet_z, outlet_r));
+        let (p, r) = column(0.1, true);
+        assert!(stack_reaches(&p, &r, outlet_z, outlet_r));
+        // A 45 mm pile under an arch that hangs in the outlet: jammed, not a pile at the outlet.
+        let (p, r) = column(0.045, true);
+        assert!(!stack_reaches(&p, &r, outlet_z, outlet_r));
+        // A low pile and nothing at the outlet.
+        let (p, r) = column(0.045, false);
+        assert!(!stack_reaches(&p, &r, outlet_z, outlet_r));
     }
 }
