@@ -220,6 +220,7 @@ impl NeighborList {
         // The new pairs come out sorted by (i, j): a merge join finds the history in linear time.
         self.build_pairs(world);
         self.pair_results.clear();
+        self.pair_results.reserve_exact(self.pairs.len());
         self.pair_results
             .resize(self.pairs.len(), PairResult::default());
         let mut k = 0;
