@@ -341,6 +341,35 @@ fn dry_run_of_the_paper_study() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// The other shipped study files pass every check of a dry run (their cases are patched and
+/// read as `repose run` would).
+#[test]
+fn dry_run_of_the_reduced_paper_study_and_the_time_step_study() {
+    let studies = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../studies");
+    let out = temp("shipped");
+    for (file, mode, fragment) in [
+        ("paper-quick.toml", "sweep", "μ_pw = 0.4"),
+        ("paper-quick.toml", "calibrate", "(the estimate)"),
+        ("time-step.toml", "sweep", "time_step_fraction = 0.1"),
+    ] {
+        let path = studies.join(file);
+        let o = repose(&[
+            mode,
+            path.to_str().unwrap(),
+            "--dry-run",
+            "--out",
+            out.join(file).to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{file}: {}", text(&o));
+        assert!(
+            text(&o).contains(fragment),
+            "{file}: missing {fragment:?} in\n{}",
+            text(&o)
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn bad_study_files_exit_2_naming_the_key() {
     let dir = temp("bad");

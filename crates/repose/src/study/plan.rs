@@ -272,7 +272,7 @@ pub fn check_points(
 
 /// Sphere-steps per second of one thread, measured on the dense-column benchmark
 /// (docs/performance.md), for the upper bound of a run's cost.
-pub const SPHERE_STEPS_PER_SECOND: f64 = 4.6e6;
+pub const SPHERE_STEPS_PER_SECOND: f64 = 6.0e6;
 
 /// An upper bound on the wall time of one run of `case` on one thread [s]: every step to the
 /// case's duration (for the funnel test, to the sum of its phase limits if shorter) with every
