@@ -344,13 +344,14 @@ fn dry_run_of_the_paper_study() {
 /// The other shipped study files pass every check of a dry run (their cases are patched and
 /// read as `repose run` would).
 #[test]
-fn dry_run_of_the_reduced_paper_study_and_the_time_step_study() {
+fn dry_run_of_the_other_shipped_studies() {
     let studies = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../studies");
     let out = temp("shipped");
     for (file, mode, fragment) in [
         ("paper-quick.toml", "sweep", "μ_pw = 0.4"),
         ("paper-quick.toml", "calibrate", "(the estimate)"),
         ("time-step.toml", "sweep", "time_step_fraction = 0.1"),
+        ("drop-height.toml", "sweep", "base = pellet-bed, drop_height = 75 mm"),
     ] {
         let path = studies.join(file);
         let o = repose(&[
