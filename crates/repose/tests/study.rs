@@ -351,7 +351,11 @@ fn dry_run_of_the_other_shipped_studies() {
         ("paper-quick.toml", "sweep", "μ_pw = 0.4"),
         ("paper-quick.toml", "calibrate", "(the estimate)"),
         ("time-step.toml", "sweep", "time_step_fraction = 0.1"),
-        ("drop-height.toml", "sweep", "base = pellet-bed, drop_height = 75 mm"),
+        (
+            "drop-height.toml",
+            "sweep",
+            "base = pellet-bed, drop_height = 75 mm",
+        ),
     ] {
         let path = studies.join(file);
         let o = repose(&[
