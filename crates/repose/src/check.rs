@@ -51,9 +51,13 @@ pub fn report(case: &Case) -> String {
     );
     let _ = writeln!(
         out,
-        "  neighbour skin {:.4} mm, instability at overlap > {:.0} % of a radius",
+        "  neighbour skin {:.4} mm, instability at overlap > {:.0} % of a radius, {}",
         case.settings.skin * 1e3,
-        100.0 * case.settings.max_overlap_fraction
+        100.0 * case.settings.max_overlap_fraction,
+        match case.settings.sort_every {
+            0 => "no spatial sort".to_string(),
+            n => format!("spatial sort every {n} steps"),
+        }
     );
     let m = crate::run::model_summary(&w.model);
     let _ = writeln!(
