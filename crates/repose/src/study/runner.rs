@@ -381,6 +381,21 @@ fn run_one(base: &BaseCase, point: &Point, run: &Run, opts: &BatchOptions<'_>) -
 mod tests {
     use super::*;
 
+    /// A finished run is recognised by comparing its `point.json` with the plan, so every f64 in it
+    /// must read back exactly: a calibration estimate such as 0.011730673367950546 read back one
+    /// ulp off made every resume rerun (and delete) the confirmation and validation runs. serde_json
+    /// parses exactly only with its `float_roundtrip` feature.
+    #[test]
+    fn floats_in_point_json_read_back_exactly() {
+        let mut x = 0.011730673367950546f64;
+        for _ in 0..10_000 {
+            let text = serde_json::to_string(&serde_json::json!({ "v": x })).unwrap();
+            let back: serde_json::Value = serde_json::from_str(&text).unwrap();
+            assert_eq!(back["v"].as_f64(), Some(x), "{text}");
+            x = x * 1.000_173 + 1.3e-7;
+        }
+    }
+
     #[test]
     fn finds_numbers_by_path() {
         let v = serde_json::json!({
