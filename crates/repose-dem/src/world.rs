@@ -42,35 +42,72 @@ fn held<T>(v: &Vec<T>) -> usize {
     v.capacity() * std::mem::size_of::<T>()
 }
 
+/// An operation applied to every column of a store alike (reserve, shrink, keep some rows, put
+/// the rows in another order), so that each store lists its columns once.
+trait ColumnOp {
+    fn apply<T: Copy>(&mut self, column: &mut Vec<T>);
+}
+
+struct ReserveExact(usize);
+impl ColumnOp for ReserveExact {
+    fn apply<T: Copy>(&mut self, column: &mut Vec<T>) {
+        column.reserve_exact(self.0);
+    }
+}
+
+struct ShrinkToFit;
+impl ColumnOp for ShrinkToFit {
+    fn apply<T: Copy>(&mut self, column: &mut Vec<T>) {
+        column.shrink_to_fit();
+    }
+}
+
+/// Keeps the rows whose flag is true, in order.
+struct Keep<'a>(&'a [bool]);
+impl ColumnOp for Keep<'_> {
+    fn apply<T: Copy>(&mut self, column: &mut Vec<T>) {
+        let mut rows = self.0.iter();
+        column.retain(|_| *rows.next().unwrap_or(&false));
+    }
+}
+
+/// Row k becomes old row `order[k]`; the column keeps its capacity (room reserved for
+/// insertions).
+struct Permute<'a> {
+    order: &'a [u32],
+}
+impl ColumnOp for Permute<'_> {
+    fn apply<T: Copy>(&mut self, column: &mut Vec<T>) {
+        let new: Vec<T> = self.order.iter().map(|&k| column[k as usize]).collect();
+        column.clear();
+        column.extend_from_slice(&new);
+    }
+}
+
 impl Spheres {
+    /// Applies `op` to every column.
+    fn for_each_column(&mut self, op: &mut impl ColumnOp) {
+        op.apply(&mut self.position);
+        op.apply(&mut self.velocity);
+        op.apply(&mut self.omega);
+        op.apply(&mut self.omega_unit);
+        op.apply(&mut self.arm);
+        op.apply(&mut self.offset);
+        op.apply(&mut self.radius);
+        op.apply(&mut self.contact_mass);
+        op.apply(&mut self.body);
+        op.apply(&mut self.material);
+        op.apply(&mut self.uid);
+    }
+
     /// Reserves room for `additional` more entries, exactly (no doubling).
     pub fn reserve_exact(&mut self, additional: usize) {
-        self.position.reserve_exact(additional);
-        self.velocity.reserve_exact(additional);
-        self.omega.reserve_exact(additional);
-        self.omega_unit.reserve_exact(additional);
-        self.arm.reserve_exact(additional);
-        self.offset.reserve_exact(additional);
-        self.radius.reserve_exact(additional);
-        self.contact_mass.reserve_exact(additional);
-        self.body.reserve_exact(additional);
-        self.material.reserve_exact(additional);
-        self.uid.reserve_exact(additional);
+        self.for_each_column(&mut ReserveExact(additional));
     }
 
     /// Releases capacity beyond the length.
     pub fn shrink_to_fit(&mut self) {
-        self.position.shrink_to_fit();
-        self.velocity.shrink_to_fit();
-        self.omega.shrink_to_fit();
-        self.omega_unit.shrink_to_fit();
-        self.arm.shrink_to_fit();
-        self.offset.shrink_to_fit();
-        self.radius.shrink_to_fit();
-        self.contact_mass.shrink_to_fit();
-        self.body.shrink_to_fit();
-        self.material.shrink_to_fit();
-        self.uid.shrink_to_fit();
+        self.for_each_column(&mut ShrinkToFit);
     }
 
     /// Bytes held by the store.
@@ -136,44 +173,34 @@ pub struct Bodies {
 }
 
 impl Bodies {
+    /// Applies `op` to every column.
+    fn for_each_column(&mut self, op: &mut impl ColumnOp) {
+        op.apply(&mut self.position);
+        op.apply(&mut self.velocity);
+        op.apply(&mut self.orientation);
+        op.apply(&mut self.angular_momentum);
+        op.apply(&mut self.omega);
+        op.apply(&mut self.mass);
+        op.apply(&mut self.inertia);
+        op.apply(&mut self.inverse_mass);
+        op.apply(&mut self.inverse_inertia);
+        op.apply(&mut self.first_sphere);
+        op.apply(&mut self.sphere_count);
+        op.apply(&mut self.shape);
+        op.apply(&mut self.material);
+        op.apply(&mut self.id);
+        op.apply(&mut self.force);
+        op.apply(&mut self.torque);
+    }
+
     /// Reserves room for `additional` more entries, exactly (no doubling).
     pub fn reserve_exact(&mut self, additional: usize) {
-        self.position.reserve_exact(additional);
-        self.velocity.reserve_exact(additional);
-        self.orientation.reserve_exact(additional);
-        self.angular_momentum.reserve_exact(additional);
-        self.omega.reserve_exact(additional);
-        self.mass.reserve_exact(additional);
-        self.inertia.reserve_exact(additional);
-        self.inverse_mass.reserve_exact(additional);
-        self.inverse_inertia.reserve_exact(additional);
-        self.first_sphere.reserve_exact(additional);
-        self.sphere_count.reserve_exact(additional);
-        self.shape.reserve_exact(additional);
-        self.material.reserve_exact(additional);
-        self.id.reserve_exact(additional);
-        self.force.reserve_exact(additional);
-        self.torque.reserve_exact(additional);
+        self.for_each_column(&mut ReserveExact(additional));
     }
 
     /// Releases capacity beyond the length.
     pub fn shrink_to_fit(&mut self) {
-        self.position.shrink_to_fit();
-        self.velocity.shrink_to_fit();
-        self.orientation.shrink_to_fit();
-        self.angular_momentum.shrink_to_fit();
-        self.omega.shrink_to_fit();
-        self.mass.shrink_to_fit();
-        self.inertia.shrink_to_fit();
-        self.inverse_mass.shrink_to_fit();
-        self.inverse_inertia.shrink_to_fit();
-        self.first_sphere.shrink_to_fit();
-        self.sphere_count.shrink_to_fit();
-        self.shape.shrink_to_fit();
-        self.material.shrink_to_fit();
-        self.id.shrink_to_fit();
-        self.force.shrink_to_fit();
-        self.torque.shrink_to_fit();
+        self.for_each_column(&mut ShrinkToFit);
     }
 
     /// Bytes held by the store.
@@ -415,49 +442,15 @@ impl World {
                 next += 1;
             }
         }
-        fn retain<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
-            let mut i = 0;
-            v.retain(|_| {
-                let k = keep[i];
-                i += 1;
-                k
-            });
-        }
-        let b = &mut self.bodies;
-        retain(&mut b.position, &keep_body);
-        retain(&mut b.velocity, &keep_body);
-        retain(&mut b.orientation, &keep_body);
-        retain(&mut b.angular_momentum, &keep_body);
-        retain(&mut b.omega, &keep_body);
-        retain(&mut b.mass, &keep_body);
-        retain(&mut b.inertia, &keep_body);
-        retain(&mut b.inverse_mass, &keep_body);
-        retain(&mut b.inverse_inertia, &keep_body);
-        retain(&mut b.sphere_count, &keep_body);
-        retain(&mut b.shape, &keep_body);
-        retain(&mut b.material, &keep_body);
-        retain(&mut b.id, &keep_body);
-        retain(&mut b.force, &keep_body);
-        retain(&mut b.torque, &keep_body);
-        let s = &mut self.spheres;
-        retain(&mut s.position, &keep_sphere);
-        retain(&mut s.velocity, &keep_sphere);
-        retain(&mut s.omega, &keep_sphere);
-        retain(&mut s.omega_unit, &keep_sphere);
-        retain(&mut s.arm, &keep_sphere);
-        retain(&mut s.offset, &keep_sphere);
-        retain(&mut s.radius, &keep_sphere);
-        retain(&mut s.contact_mass, &keep_sphere);
-        retain(&mut s.body, &keep_sphere);
-        retain(&mut s.material, &keep_sphere);
-        retain(&mut s.uid, &keep_sphere);
-        for body in s.body.iter_mut() {
+        self.bodies.for_each_column(&mut Keep(&keep_body));
+        self.spheres.for_each_column(&mut Keep(&keep_sphere));
+        for body in self.spheres.body.iter_mut() {
             *body = new_index[*body as usize];
         }
+        let b = &mut self.bodies;
         let mut first = 0u32;
-        b.first_sphere.clear();
-        for &c in &b.sphere_count {
-            b.first_sphere.push(first);
+        for (f, &c) in b.first_sphere.iter_mut().zip(&b.sphere_count) {
+            *f = first;
             first += c;
         }
         nb - self.bodies.len()
@@ -468,12 +461,6 @@ impl World {
     /// with their bodies and spheres; only indices change.
     pub fn reorder_bodies(&mut self, order: &[u32]) {
         debug_assert_eq!(order.len(), self.bodies.len());
-        // In place of the old contents, so the stores keep the room reserved for insertions.
-        fn permuted<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
-            let new: Vec<T> = order.iter().map(|&k| v[k as usize]).collect();
-            v.clear();
-            v.extend_from_slice(&new);
-        }
         // The spheres in the new order: each body's run of spheres, bodies in the new order.
         let b = &self.bodies;
         let mut sphere_order = Vec::with_capacity(self.spheres.len());
@@ -481,40 +468,16 @@ impl World {
             let first = b.first_sphere[k as usize];
             sphere_order.extend(first..first + b.sphere_count[k as usize]);
         }
-        let b = &mut self.bodies;
-        permuted(&mut b.position, order);
-        permuted(&mut b.velocity, order);
-        permuted(&mut b.orientation, order);
-        permuted(&mut b.angular_momentum, order);
-        permuted(&mut b.omega, order);
-        permuted(&mut b.mass, order);
-        permuted(&mut b.inertia, order);
-        permuted(&mut b.inverse_mass, order);
-        permuted(&mut b.inverse_inertia, order);
-        permuted(&mut b.sphere_count, order);
-        permuted(&mut b.shape, order);
-        permuted(&mut b.material, order);
-        permuted(&mut b.id, order);
-        permuted(&mut b.force, order);
-        permuted(&mut b.torque, order);
-        let s = &mut self.spheres;
-        let o = &sphere_order;
-        permuted(&mut s.position, o);
-        permuted(&mut s.velocity, o);
-        permuted(&mut s.omega, o);
-        permuted(&mut s.omega_unit, o);
-        permuted(&mut s.arm, o);
-        permuted(&mut s.offset, o);
-        permuted(&mut s.radius, o);
-        permuted(&mut s.contact_mass, o);
-        permuted(&mut s.material, o);
-        permuted(&mut s.uid, o);
+        self.bodies.for_each_column(&mut Permute { order });
+        self.spheres.for_each_column(&mut Permute {
+            order: &sphere_order,
+        });
+        // The derived columns: where each body's spheres start, which body owns a sphere.
+        let (b, s) = (&mut self.bodies, &mut self.spheres);
         let mut first = 0u32;
-        b.first_sphere.clear();
-        s.body.clear();
-        for (k, &c) in b.sphere_count.iter().enumerate() {
-            b.first_sphere.push(first);
-            s.body.extend(std::iter::repeat_n(k as u32, c as usize));
+        for (k, (f, &c)) in b.first_sphere.iter_mut().zip(&b.sphere_count).enumerate() {
+            *f = first;
+            s.body[first as usize..(first + c) as usize].fill(k as u32);
             first += c;
         }
     }
