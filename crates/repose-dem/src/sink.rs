@@ -174,7 +174,6 @@ mod tests {
     use crate::material::{Material, PairTable};
     use crate::shape::Shape;
     use crate::world::BodyState;
-    use glam::DQuat;
 
     fn world_with(points: &[DVec3]) -> World {
         let m = Material {
@@ -191,17 +190,7 @@ mod tests {
             DVec3::ZERO,
         );
         for &p in points {
-            w.add_body(
-                ShapeId(0),
-                MaterialId(0),
-                BodyState {
-                    position: p,
-                    velocity: DVec3::ZERO,
-                    omega: DVec3::ZERO,
-                    orientation: DQuat::IDENTITY,
-                },
-                None,
-            );
+            w.add_body(ShapeId(0), MaterialId(0), BodyState::at_rest(p), None);
         }
         w
     }

@@ -319,6 +319,18 @@ pub struct BodyState {
     pub orientation: DQuat,
 }
 
+impl BodyState {
+    /// At rest at `position` [m], in the shape's own orientation.
+    pub fn at_rest(position: DVec3) -> Self {
+        Self {
+            position,
+            velocity: DVec3::ZERO,
+            omega: DVec3::ZERO,
+            orientation: DQuat::IDENTITY,
+        }
+    }
+}
+
 impl Default for World {
     /// A world with nothing in it (no materials, no gravity): a placeholder to move a world out of.
     fn default() -> Self {

@@ -104,7 +104,6 @@ pub fn bulk_density(
 mod tests {
     use super::*;
     use repose_dem::contact::ContactModel;
-    use repose_dem::glam::DQuat;
     use repose_dem::ids::{MaterialId, ShapeId};
     use repose_dem::material::{Material, PairTable};
     use repose_dem::shape::Shape;
@@ -133,17 +132,7 @@ mod tests {
             for j in 0..n {
                 for k in 0..n {
                     let p = DVec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * 2.0 * r;
-                    w.add_body(
-                        ShapeId(0),
-                        MaterialId(0),
-                        BodyState {
-                            position: p,
-                            velocity: DVec3::ZERO,
-                            omega: DVec3::ZERO,
-                            orientation: DQuat::IDENTITY,
-                        },
-                        None,
-                    );
+                    w.add_body(ShapeId(0), MaterialId(0), BodyState::at_rest(p), None);
                 }
             }
         }

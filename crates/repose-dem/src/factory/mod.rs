@@ -971,17 +971,7 @@ mod tests {
         f.prepare(&world).unwrap();
         assert_eq!(f.insert_due(&mut world), 0);
         let centre = DVec3::splat(0.5);
-        world.add_body(
-            ShapeId(1),
-            MaterialId(0),
-            BodyState {
-                position: centre,
-                velocity: DVec3::ZERO,
-                omega: DVec3::ZERO,
-                orientation: DQuat::IDENTITY,
-            },
-            None,
-        );
+        world.add_body(ShapeId(1), MaterialId(0), BodyState::at_rest(centre), None);
         let blocked = f
             .pending
             .iter()
