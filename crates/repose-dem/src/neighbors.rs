@@ -13,9 +13,16 @@ use rayon::prelude::*;
 use crate::contact::ContactHistory;
 use crate::world::World;
 
+/// Spheres per block of the pair-force stage. The pairs are split by their first sphere into
+/// blocks of this many consecutive spheres, fixed whatever the thread count; a block sums the
+/// loads of the contacts whose spheres both lie in it straight into those spheres (one writer
+/// per sphere, so no atomics), and writes the load on the second sphere of a pair that reaches
+/// into a later block to a slot of its own, which the per-body sums add in pair order. After the
+/// spatial sort ([`crate::spatial_order`]) a block is a compact region and most pairs are local.
+pub const BLOCK_SPHERES: usize = 512;
+
 /// One candidate particle–particle contact: what the force computation reads and updates (one
-/// 64-byte cache line). Its result is kept apart, in [`PairResult`], which is all the per-body
-/// sums read.
+/// 64-byte cache line).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PairContact {
     /// Sphere index i (i < j).
@@ -28,15 +35,30 @@ pub struct PairContact {
     pub history: ContactHistory,
 }
 
-/// The result of one candidate pair in the last force computation (zero when apart).
+/// Force and torque (about the sphere's centre) on one sphere from particle–particle contacts.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct PairResult {
-    /// Force on i [N].
+pub struct SphereLoad {
+    /// Force [N].
     pub force: DVec3,
-    /// Torque on i about its centre [N·m].
-    pub torque_i: DVec3,
-    /// Torque on j about its centre [N·m].
-    pub torque_j: DVec3,
+    /// Torque about the sphere centre [N·m].
+    pub torque: DVec3,
+}
+
+impl std::ops::AddAssign for SphereLoad {
+    #[inline(always)]
+    fn add_assign(&mut self, other: Self) {
+        self.force += other.force;
+        self.torque += other.torque;
+    }
+}
+
+/// Whether the spheres of candidate pair `p` overlap now (the test the force computation uses).
+#[inline(always)]
+pub fn touching(world: &World, p: &PairContact) -> bool {
+    let s = &world.spheres;
+    let (i, j) = (p.i as usize, p.j as usize);
+    let sum = s.radius[i] + s.radius[j];
+    (s.position[i] - s.position[j]).length_squared() < sum * sum
 }
 
 /// One candidate sphere–wall contact and its per-step result.
@@ -63,14 +85,21 @@ pub struct NeighborList {
     pub skin: f64,
     /// Candidate pairs, sorted by (i, j).
     pub pairs: Vec<PairContact>,
-    /// Their results, index for index.
-    pub pair_results: Vec<PairResult>,
+    /// Per block of [`BLOCK_SPHERES`] spheres, where its pairs (by sphere i) start in `pairs`
+    /// (length blocks + 1).
+    pub block_pairs: Vec<u32>,
+    /// Per block, where its slots start in `remote_loads` (length blocks + 1).
+    pub block_remotes: Vec<u32>,
+    /// Per sphere, the load of its contacts within its block, from the last force computation.
+    pub loads: Vec<SphereLoad>,
+    /// Per pair whose sphere j lies in a later block than i, in pair order: the load on j.
+    pub remote_loads: Vec<SphereLoad>,
+    /// Per sphere, where its slots start in `remote_index` (length N + 1).
+    pub remote_offsets: Vec<u32>,
+    /// Slots of `remote_loads` that load each sphere, in pair order.
+    pub remote_index: Vec<u32>,
     /// Candidate wall contacts, sorted by sphere.
     pub walls: Vec<WallContact>,
-    /// Per sphere, where its entries start in `adjacency` (length N + 1).
-    pub adjacency_offsets: Vec<u32>,
-    /// Pair index × 2 + (0 if the sphere is i, 1 if it is j).
-    pub adjacency: Vec<u32>,
     /// Per sphere, where its wall contacts start in `walls` (length N + 1).
     pub wall_offsets: Vec<u32>,
     /// Sphere positions at the last build [m].
@@ -133,10 +162,12 @@ impl NeighborList {
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
         self.pairs.capacity() * size_of::<PairContact>()
-            + self.pair_results.capacity() * size_of::<PairResult>()
+            + (self.loads.capacity() + self.remote_loads.capacity()) * size_of::<SphereLoad>()
             + self.walls.capacity() * size_of::<WallContact>()
-            + (self.adjacency_offsets.capacity()
-                + self.adjacency.capacity()
+            + (self.block_pairs.capacity()
+                + self.block_remotes.capacity()
+                + self.remote_offsets.capacity()
+                + self.remote_index.capacity()
                 + self.wall_offsets.capacity()
                 + self.reference_uids.capacity()
                 + self.cell_of.capacity()
@@ -219,10 +250,6 @@ impl NeighborList {
 
         // The new pairs come out sorted by (i, j): a merge join finds the history in linear time.
         self.build_pairs(world);
-        self.pair_results.clear();
-        self.pair_results.reserve_exact(self.pairs.len());
-        self.pair_results
-            .resize(self.pairs.len(), PairResult::default());
         let mut k = 0;
         for p in &mut self.pairs {
             let key = (p.i, p.j);
@@ -241,28 +268,7 @@ impl NeighborList {
             }
         }
 
-        // Adjacency (CSR) of spheres to pairs, in pair order: deterministic reductions.
-        let mut counts = vec![0u32; n + 1];
-        for p in &self.pairs {
-            counts[p.i as usize + 1] += 1;
-            counts[p.j as usize + 1] += 1;
-        }
-        for k in 0..n {
-            counts[k + 1] += counts[k];
-        }
-        let mut fill = counts.clone();
-        self.adjacency.clear();
-        self.adjacency.reserve_exact(2 * self.pairs.len());
-        self.adjacency.resize(2 * self.pairs.len(), 0);
-        for (k, p) in self.pairs.iter().enumerate() {
-            let a = &mut fill[p.i as usize];
-            self.adjacency[*a as usize] = 2 * k as u32;
-            *a += 1;
-            let b = &mut fill[p.j as usize];
-            self.adjacency[*b as usize] = 2 * k as u32 + 1;
-            *b += 1;
-        }
-        self.adjacency_offsets = counts;
+        self.build_blocks(n);
 
         self.reference.clear();
         self.reference.extend_from_slice(&s.position);
@@ -270,6 +276,54 @@ impl NeighborList {
         self.reference_uids.extend_from_slice(&s.uid);
         self.wall_reference = world.walls.iter().map(|w| w.displacement).collect();
         self.stale = false;
+    }
+
+    /// The blocks of the pair-force stage, their remote slots, and per sphere the slots that
+    /// load it (CSR, in pair order: the sums are deterministic).
+    fn build_blocks(&mut self, n: usize) {
+        let blocks = n.div_ceil(BLOCK_SPHERES);
+        let block_of = |i: u32| i as usize / BLOCK_SPHERES;
+        let remote = |p: &PairContact| block_of(p.j) != block_of(p.i);
+        let prefix_sum = |v: &mut Vec<u32>| {
+            for k in 1..v.len() {
+                v[k] += v[k - 1];
+            }
+        };
+        for v in [&mut self.block_pairs, &mut self.block_remotes] {
+            v.clear();
+            v.reserve_exact(blocks + 1);
+            v.resize(blocks + 1, 0);
+        }
+        self.remote_offsets.clear();
+        self.remote_offsets.reserve_exact(n + 1);
+        self.remote_offsets.resize(n + 1, 0);
+        for p in &self.pairs {
+            let b = block_of(p.i);
+            self.block_pairs[b + 1] += 1;
+            if remote(p) {
+                self.block_remotes[b + 1] += 1;
+                self.remote_offsets[p.j as usize + 1] += 1;
+            }
+        }
+        prefix_sum(&mut self.block_pairs);
+        prefix_sum(&mut self.block_remotes);
+        prefix_sum(&mut self.remote_offsets);
+        let slots = self.block_remotes[blocks] as usize;
+        self.remote_index.clear();
+        self.remote_index.reserve_exact(slots);
+        self.remote_index.resize(slots, 0);
+        let mut fill = self.remote_offsets.clone();
+        for (slot, p) in self.pairs.iter().filter(|p| remote(p)).enumerate() {
+            let f = &mut fill[p.j as usize];
+            self.remote_index[*f as usize] = slot as u32;
+            *f += 1;
+        }
+        self.remote_loads.clear();
+        self.remote_loads.reserve_exact(slots);
+        self.remote_loads.resize(slots, SphereLoad::default());
+        self.loads.clear();
+        self.loads.reserve_exact(n);
+        self.loads.resize(n, SphereLoad::default());
     }
 
     fn build_pairs(&mut self, world: &World) {

@@ -5,9 +5,10 @@
 //! (carrying contact history by stable sphere ids). Inserted bodies overlap nothing, so the
 //! forces on the others stand; forces are recomputed only when a deleted body touched a
 //! survivor (or after [`Simulation::bodies_changed`]), so that free insertion and deletion leave
-//! the other bodies' trajectories bitwise unchanged. Contact results go into contact-indexed
-//! buffers in parallel and are reduced per sphere and per body in a fixed order, so results are
-//! bitwise identical for any thread count.
+//! the other bodies' trajectories bitwise unchanged. Pair loads are summed per sphere within
+//! fixed blocks of spheres (a pair reaching into a later block writes its own slot), and the
+//! per-body sums take blocks, slots and wall contacts in a fixed order, so results are bitwise
+//! identical for any thread count.
 
 use std::time::Instant;
 
@@ -18,7 +19,7 @@ use crate::contact::{self, ContactHistory, ContactInput, ContactModel, Rolling, 
 use crate::factory::{Factory, FactoryError};
 use crate::health::Instability;
 use crate::integrate;
-use crate::neighbors::{NeighborList, PairContact, PairResult};
+use crate::neighbors::{self, NeighborList, PairContact, SphereLoad};
 use crate::sink::Sink;
 use crate::walls::WallTouch;
 use crate::world::{Removal, World};
@@ -26,9 +27,6 @@ use crate::world::{Removal, World};
 /// Most wall touches of one sphere that are told apart (more are rare: a sphere in a corner
 /// of a mesh touches a handful).
 const MAX_WALL_TOUCHES: usize = 16;
-
-/// Pairs per parallel task (fixed, so the work split does not depend on the thread count).
-const CHUNK: usize = 1024;
 
 /// Settings of the time loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -237,10 +235,10 @@ impl Simulation {
                     .and_then(|&b| remove.get(b as usize))
                     .copied()
             };
-            let nl = &self.neighbors;
+            let world = &self.world;
             let touched = !self.forces_ready
-                || nl.pairs.iter().zip(&nl.pair_results).any(|(p, r)| {
-                    (r.force != DVec3::ZERO || p.history != ContactHistory::default())
+                || self.neighbors.pairs.iter().any(|p| {
+                    (p.history != ContactHistory::default() || neighbors::touching(world, p))
                         && match (gone(p.i), gone(p.j)) {
                             (Some(a), Some(b)) => a != b,
                             _ => true,
@@ -449,28 +447,32 @@ impl Simulation {
         self.reduce_forces();
     }
 
-    /// Particle–particle contacts, into the pair buffer; histories advance over `dt` [s].
+    /// Particle–particle contacts, into the per-sphere loads of each block and the remote
+    /// slots (see [`neighbors::BLOCK_SPHERES`]); histories advance over `dt` [s].
     fn compute_pair_forces(&mut self, dt: f64) {
         let world = &self.world;
         let model = world.model;
         let nl = &mut self.neighbors;
-        let max_pair = nl
-            .pairs
-            .par_chunks_mut(CHUNK)
-            .zip(nl.pair_results.par_chunks_mut(CHUNK))
-            .map(|(pairs, results)| {
-                let mut worst = 0.0f64;
-                for (c, r) in pairs.iter_mut().zip(results) {
-                    // The largest overlap / radius, dividing only when it grows.
-                    let (overlap, radius) = pair_contact(world, &model, c, r, dt);
-                    if overlap > worst * radius {
-                        worst = overlap / radius;
-                    }
-                }
-                worst
-            })
-            .reduce(|| 0.0, f64::max);
-        self.max_overlap_fraction = max_pair;
+        let blocks = nl.block_pairs.len().saturating_sub(1);
+        let split = BlockSplit {
+            pairs: &nl.block_pairs,
+            remotes: &nl.block_remotes,
+        };
+        self.max_overlap_fraction = if blocks == 0 {
+            0.0
+        } else {
+            let (pairs, loads, remote) = (&mut nl.pairs, &mut nl.loads, &mut nl.remote_loads);
+            // The default model gets a kernel of its own, compiled with the model as a constant.
+            if model == ContactModel::EDEM {
+                split.run(0..blocks, pairs, loads, remote, &|first, p, l, r| {
+                    block_pair_forces(world, &ContactModel::EDEM, dt, first, p, l, r)
+                })
+            } else {
+                split.run(0..blocks, pairs, loads, remote, &|first, p, l, r| {
+                    block_pair_forces(world, &model, dt, first, p, l, r)
+                })
+            }
+        };
     }
 
     /// Sphere–wall contacts, into the wall-contact buffer; histories advance over `dt` [s].
@@ -574,36 +576,28 @@ impl Simulation {
         self.max_overlap_fraction = self.max_overlap_fraction.max(max_wall);
     }
 
-    /// Per-body sums of the contact buffers plus gravity: each component sphere's contacts in
-    /// adjacency order, then the spheres in order (one pass; no per-sphere arrays).
+    /// Per-body sums of the contact loads plus gravity: for each component sphere its block's
+    /// load, its remote slots in pair order and its wall contacts, then the spheres in order.
     fn reduce_forces(&mut self) {
         let nl = &self.neighbors;
         let g = self.world.gravity;
         let s = &self.world.spheres;
         let b = &mut self.world.bodies;
         let sphere_load = |i: usize| -> (DVec3, DVec3) {
-            let mut force = DVec3::ZERO;
-            let mut torque = DVec3::ZERO;
+            let mut load = nl.loads[i];
             let (a, e) = (
-                nl.adjacency_offsets[i] as usize,
-                nl.adjacency_offsets[i + 1] as usize,
+                nl.remote_offsets[i] as usize,
+                nl.remote_offsets[i + 1] as usize,
             );
-            for &entry in &nl.adjacency[a..e] {
-                let p = &nl.pair_results[(entry >> 1) as usize];
-                if entry & 1 == 0 {
-                    force += p.force;
-                    torque += p.torque_i;
-                } else {
-                    force -= p.force;
-                    torque += p.torque_j;
-                }
+            for &slot in &nl.remote_index[a..e] {
+                load += nl.remote_loads[slot as usize];
             }
             let (a, e) = (nl.wall_offsets[i] as usize, nl.wall_offsets[i + 1] as usize);
             for c in &nl.walls[a..e] {
-                force += c.force;
-                torque += c.torque;
+                load.force += c.force;
+                load.torque += c.torque;
             }
-            (force, torque)
+            (load.force, load.torque)
         };
         (
             b.force.par_iter_mut(),
@@ -650,6 +644,10 @@ impl Simulation {
 /// default skin (the dense-column benchmark has 3.1) plus a margin [-].
 pub const ESTIMATED_PAIRS_PER_SPHERE: f64 = 3.5;
 
+/// Share of the candidate pairs whose second sphere lies in a later block, assumed by
+/// [`estimated_memory_bytes`] (0.19 on the sorted dense column) [-].
+const REMOTE_PAIR_SHARE: f64 = 0.2;
+
 /// The memory [`Simulation::memory_bytes`] will report for `spheres` component spheres in
 /// `bodies` bodies in a dense packing, from the sizes of the stores' entries [bytes].
 pub fn estimated_memory_bytes(spheres: usize, bodies: usize) -> usize {
@@ -659,15 +657,18 @@ pub fn estimated_memory_bytes(spheres: usize, bodies: usize) -> usize {
     s.reserve_exact(1);
     let mut b = Bodies::default();
     b.reserve_exact(1);
-    let per_pair = std::mem::size_of::<PairContact>()
-        + std::mem::size_of::<PairResult>()
-        + 2 * std::mem::size_of::<u32>();
-    // Neighbour-list entries per sphere besides the pairs: reference position and id, cell index,
-    // sorted index, two offsets, about two grid cells.
-    let per_sphere_lists = std::mem::size_of::<DVec3>() + 7 * std::mem::size_of::<u32>();
+    // A pair, and for the share of pairs that reach into another block a load slot and its index.
+    let per_pair = std::mem::size_of::<PairContact>() as f64
+        + REMOTE_PAIR_SHARE
+            * (std::mem::size_of::<SphereLoad>() + std::mem::size_of::<u32>()) as f64;
+    // Neighbour-list entries per sphere besides the pairs: its load, reference position and id,
+    // cell index, sorted index, two offsets, about two grid cells.
+    let per_sphere_lists = std::mem::size_of::<SphereLoad>()
+        + std::mem::size_of::<DVec3>()
+        + 7 * std::mem::size_of::<u32>();
     spheres * (s.memory_bytes() + per_sphere_lists)
         + bodies * b.memory_bytes()
-        + (spheres as f64 * ESTIMATED_PAIRS_PER_SPHERE * per_pair as f64) as usize
+        + (spheres as f64 * ESTIMATED_PAIRS_PER_SPHERE * per_pair) as usize
 }
 
 /// Whether the principal moments are equal (a sphere), so that ω = L/I in any frame.
@@ -703,16 +704,117 @@ fn lever(
     }
 }
 
-/// One particle–particle contact; returns the overlap and the smaller radius (0 and 1 when apart)
-/// [m].
+/// How the pair-force stage splits the blocks between threads: recursively in halves, at block
+/// boundaries, so each task owns its blocks' pairs, sphere loads and remote slots.
+struct BlockSplit<'a> {
+    /// Per block, its first pair (length blocks + 1).
+    pairs: &'a [u32],
+    /// Per block, its first remote slot (length blocks + 1).
+    remotes: &'a [u32],
+}
+
+impl BlockSplit<'_> {
+    /// Runs `block(first sphere, pairs, loads, remote slots)` on every block in `range` (whose
+    /// slices start at the range's first block); returns the largest of the results.
+    fn run<F>(
+        &self,
+        range: std::ops::Range<usize>,
+        pairs: &mut [PairContact],
+        loads: &mut [SphereLoad],
+        remote: &mut [SphereLoad],
+        block: &F,
+    ) -> f64
+    where
+        F: Fn(usize, &mut [PairContact], &mut [SphereLoad], &mut [SphereLoad]) -> f64 + Sync,
+    {
+        let first = range.start;
+        if range.len() == 1 {
+            return block(first * neighbors::BLOCK_SPHERES, pairs, loads, remote);
+        }
+        let mid = first + range.len() / 2;
+        let at = |offsets: &[u32]| (offsets[mid] - offsets[first]) as usize;
+        let (pairs_a, pairs_b) = pairs.split_at_mut(at(self.pairs));
+        let (remote_a, remote_b) = remote.split_at_mut(at(self.remotes));
+        let (loads_a, loads_b) = loads.split_at_mut((mid - first) * neighbors::BLOCK_SPHERES);
+        let (a, b) = rayon::join(
+            || self.run(first..mid, pairs_a, loads_a, remote_a, block),
+            || self.run(mid..range.end, pairs_b, loads_b, remote_b, block),
+        );
+        a.max(b)
+    }
+}
+
+/// The contacts of one block: the loads on its spheres `first..first + loads.len()` are summed in
+/// pair order; the load on a sphere j beyond the block goes to the pair's remote slot. Returns
+/// the largest overlap / radius [-].
+#[inline(always)]
+fn block_pair_forces(
+    world: &World,
+    model: &ContactModel,
+    dt: f64,
+    first: usize,
+    pairs: &mut [PairContact],
+    loads: &mut [SphereLoad],
+    remote: &mut [SphereLoad],
+) -> f64 {
+    loads.fill(SphereLoad::default());
+    let end = first + loads.len();
+    let mut slot = 0usize;
+    let mut worst = 0.0f64;
+    // The pairs come sorted by i: sphere i's own side is summed in registers and added once.
+    let mut current = first;
+    let mut on_current = SphereLoad::default();
+    for c in pairs {
+        let (i, j) = (c.i as usize, c.j as usize);
+        if i != current {
+            loads[current - first] += on_current;
+            on_current = SphereLoad::default();
+            current = i;
+        }
+        match pair_contact(world, model, c, dt) {
+            Some(p) => {
+                on_current += p.on_i;
+                if j < end {
+                    loads[j - first] += p.on_j;
+                } else {
+                    remote[slot] = p.on_j;
+                    slot += 1;
+                }
+                // The largest overlap / radius, dividing only when it grows.
+                if p.overlap > worst * p.radius {
+                    worst = p.overlap / p.radius;
+                }
+            }
+            None if j >= end => {
+                remote[slot] = SphereLoad::default();
+                slot += 1;
+            }
+            None => {}
+        }
+    }
+    if let Some(l) = loads.get_mut(current - first) {
+        *l += on_current;
+    }
+    worst
+}
+
+/// The loads of one touching pair, its overlap and the smaller radius [m].
+struct PairOutcome {
+    on_i: SphereLoad,
+    on_j: SphereLoad,
+    overlap: f64,
+    radius: f64,
+}
+
+/// One particle–particle contact, or `None` when the spheres are apart (the history is then
+/// cleared).
 #[inline(always)]
 fn pair_contact(
     world: &World,
     model: &ContactModel,
     c: &mut PairContact,
-    out: &mut PairResult,
     dt: f64,
-) -> (f64, f64) {
+) -> Option<PairOutcome> {
     let s = &world.spheres;
     let (i, j) = (c.i as usize, c.j as usize);
     let d = s.position[i] - s.position[j];
@@ -724,10 +826,7 @@ fn pair_contact(
         if c.history != ContactHistory::default() {
             c.history = ContactHistory::default();
         }
-        if out.force != DVec3::ZERO {
-            *out = PairResult::default();
-        }
-        return (0.0, 1.0);
+        return None;
     }
     let dist = dist2.sqrt();
     // One division for both 1/dist and R* = R_iR_j/(R_i + R_j).
@@ -767,10 +866,16 @@ fn pair_contact(
     };
     let props = world.pairs.get(s.material[i], s.material[j]);
     let res = contact::evaluate(model, props, &input, &mut c.history);
-    *out = PairResult {
-        force: res.force,
-        torque_i: ci.cross(res.force) + res.rolling_torque_i,
-        torque_j: cj.cross(-res.force) + res.rolling_torque_j,
-    };
-    (overlap, ri.min(rj))
+    Some(PairOutcome {
+        on_i: SphereLoad {
+            force: res.force,
+            torque: ci.cross(res.force) + res.rolling_torque_i,
+        },
+        on_j: SphereLoad {
+            force: -res.force,
+            torque: cj.cross(-res.force) + res.rolling_torque_j,
+        },
+        overlap,
+        radius: ri.min(rj),
+    })
 }

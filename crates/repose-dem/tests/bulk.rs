@@ -102,9 +102,9 @@ fn elastic_collisions_conserve_energy() {
         sim.step().unwrap();
         let touching = sim
             .neighbors
-            .pair_results
+            .pairs
             .iter()
-            .filter(|c| c.force != DVec3::ZERO)
+            .filter(|p| repose_dem::neighbors::touching(&sim.world, p))
             .count()
             + sim
                 .neighbors
@@ -132,6 +132,23 @@ fn pour(threads: usize, sort_every: u64, steps: usize) -> Vec<(u32, DVec3, DVec3
         .build()
         .unwrap();
     pool.install(|| {
+        let mut sim = pour_simulation();
+        sim.settings.sort_every = sort_every;
+        for _ in 0..steps {
+            sim.step().unwrap();
+        }
+        let b = &sim.world.bodies;
+        let mut out: Vec<_> = (0..b.len())
+            .map(|k| (b.id[k], b.position[k], b.velocity[k], b.omega[k]))
+            .collect();
+        out.sort_by_key(|e| e.0);
+        out
+    })
+}
+
+/// The pour of [`pour`] before its first step: 2880 spheres in a 12 × 12 × 20 lattice.
+fn pour_simulation() -> Simulation {
+    {
         let r = 3e-3;
         let p = material("pellet", 1227.0, 7.333e7, 0.3);
         let steel = material("steel", 7800.0, 2e11, 0.3);
@@ -167,18 +184,48 @@ fn pour(threads: usize, sort_every: u64, steps: usize) -> Vec<(u32, DVec3, DVec3
         for n in [DVec3::X, DVec3::Y, -DVec3::X, -DVec3::Y] {
             add_wall(&mut w, "side", plane_geometry(-n * 0.045, n));
         }
-        let mut sim = simulation(w, 1e-5, 3e-4);
-        sim.settings.sort_every = sort_every;
-        for _ in 0..steps {
-            sim.step().unwrap();
+        simulation(w, 1e-5, 3e-4)
+    }
+}
+
+/// Newton's third law over the whole system: the contact forces on the bodies and on the walls
+/// sum to zero, `Σ_b (F_b − m_b·g) + Σ_w F_w = 0`. The pour's 2880 spheres fill six blocks of
+/// the pair stage and about a fifth of the pairs reach across blocks; a pair load lost or
+/// counted twice (a remote slot, the last sphere of a block) unbalances the sum by a whole
+/// contact force, while rounding leaves about 1e-16 of the summed magnitudes per term.
+#[test]
+fn contact_forces_balance_over_bodies_and_walls() {
+    let mut sim = pour_simulation();
+    sim.settings.sort_every = 500;
+    let mut checked = 0;
+    for step in 1..=3000 {
+        sim.step().unwrap();
+        if step % 250 != 0 {
+            continue;
         }
         let b = &sim.world.bodies;
-        let mut out: Vec<_> = (0..b.len())
-            .map(|k| (b.id[k], b.position[k], b.velocity[k], b.omega[k]))
-            .collect();
-        out.sort_by_key(|e| e.0);
-        out
-    })
+        let g = sim.world.gravity;
+        let (mut total, mut scale) = (DVec3::ZERO, 0.0);
+        for k in 0..b.len() {
+            let contact = b.force[k] - b.mass[k] * g;
+            total += contact;
+            scale += contact.length();
+        }
+        for f in &sim.wall_forces {
+            total += *f;
+            scale += f.length();
+        }
+        assert!(
+            scale > 1.0,
+            "step {step}: almost no contact force ({scale} N)"
+        );
+        assert!(
+            total.length() < 1e-11 * scale,
+            "step {step}: contact forces sum to {total} N of {scale} N"
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 12);
 }
 
 /// The pour on 1, 2 and 3 threads (with spatial reordering every 1000 steps, the default):

@@ -95,19 +95,25 @@ pub struct ContactModel {
     pub attractive_damping: bool,
 }
 
-impl Default for ContactModel {
+impl ContactModel {
     /// EDEM's reading: Hertz, no-slip Mindlin, constant-torque rolling on the body's own ω with the
-    /// contact-to-centre lever and the total normal force; `F_n ≥ 0`.
+    /// contact-to-centre lever and the total normal force; `F_n ≥ 0`. The default, and the model
+    /// the stepper has a kernel compiled for (no run-time choice of sub-model per contact).
+    pub const EDEM: Self = Self {
+        normal: Normal::Hertz,
+        tangential: Tangential::MindlinNoSlip,
+        rolling: Rolling::ConstantTorque,
+        rolling_omega: RollingOmega::Own,
+        rolling_lever: RollingLever::ContactDistance,
+        rolling_normal_force: RollingNormalForce::Total,
+        attractive_damping: false,
+    };
+}
+
+impl Default for ContactModel {
+    /// [`ContactModel::EDEM`].
     fn default() -> Self {
-        Self {
-            normal: Normal::Hertz,
-            tangential: Tangential::MindlinNoSlip,
-            rolling: Rolling::ConstantTorque,
-            rolling_omega: RollingOmega::Own,
-            rolling_lever: RollingLever::ContactDistance,
-            rolling_normal_force: RollingNormalForce::Total,
-            attractive_damping: false,
-        }
+        Self::EDEM
     }
 }
 
