@@ -462,16 +462,9 @@ impl Simulation {
             0.0
         } else {
             let (pairs, loads, remote) = (&mut nl.pairs, &mut nl.loads, &mut nl.remote_loads);
-            // The default model gets a kernel of its own, compiled with the model as a constant.
-            if model == ContactModel::EDEM {
-                split.run(0..blocks, pairs, loads, remote, &|first, p, l, r| {
-                    block_pair_forces(world, &ContactModel::EDEM, dt, first, p, l, r)
-                })
-            } else {
-                split.run(0..blocks, pairs, loads, remote, &|first, p, l, r| {
-                    block_pair_forces(world, &model, dt, first, p, l, r)
-                })
-            }
+            split.run(0..blocks, pairs, loads, remote, &|first, p, l, r| {
+                block_pair_forces(world, &model, dt, first, p, l, r)
+            })
         };
     }
 
@@ -747,7 +740,6 @@ impl BlockSplit<'_> {
 /// The contacts of one block: the loads on its spheres `first..first + loads.len()` are summed in
 /// pair order; the load on a sphere j beyond the block goes to the pair's remote slot. Returns
 /// the largest overlap / radius [-].
-#[inline(always)]
 fn block_pair_forces(
     world: &World,
     model: &ContactModel,

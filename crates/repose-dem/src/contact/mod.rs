@@ -97,8 +97,7 @@ pub struct ContactModel {
 
 impl ContactModel {
     /// EDEM's reading: Hertz, no-slip Mindlin, constant-torque rolling on the body's own ω with the
-    /// contact-to-centre lever and the total normal force; `F_n ≥ 0`. The default, and the model
-    /// the stepper has a kernel compiled for (no run-time choice of sub-model per contact).
+    /// contact-to-centre lever and the total normal force; `F_n ≥ 0`. The default.
     pub const EDEM: Self = Self {
         normal: Normal::Hertz,
         tangential: Tangential::MindlinNoSlip,
