@@ -838,8 +838,9 @@ fn pair_contact(
         normal: n,
         effective_radius: r_eff,
         effective_mass: c.effective_mass,
-        relative_velocity: (s.velocity[i] + s.omega[i].cross(ci))
-            - (s.velocity[j] + s.omega[j].cross(cj)),
+        // (v_i + ω_i × c_i) − (v_j + ω_j × c_j) with c_i = −l_i·n, c_j = l_j·n: one cross product.
+        relative_velocity: (s.velocity[i] - s.velocity[j])
+            - (li * s.omega[i] + lj * s.omega[j]).cross(n),
         omega_i: s.omega[i],
         omega_j: s.omega[j],
         omega_unit_i: s.omega_unit[i],
@@ -858,14 +859,16 @@ fn pair_contact(
     };
     let props = world.pairs.get(s.material[i], s.material[j]);
     let res = contact::evaluate(model, props, &input, &mut c.history);
+    // c_i × F = −l_i·(n × F) and c_j × (−F) = −l_j·(n × F): one cross product for both torques.
+    let n_cross_f = n.cross(res.force);
     Some(PairOutcome {
         on_i: SphereLoad {
             force: res.force,
-            torque: ci.cross(res.force) + res.rolling_torque_i,
+            torque: res.rolling_torque_i - li * n_cross_f,
         },
         on_j: SphereLoad {
             force: -res.force,
-            torque: cj.cross(-res.force) + res.rolling_torque_j,
+            torque: res.rolling_torque_j - lj * n_cross_f,
         },
         overlap,
         radius: ri.min(rj),
