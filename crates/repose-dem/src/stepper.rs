@@ -384,21 +384,29 @@ impl Simulation {
         )
             .into_par_iter()
             .with_min_len(2048)
-            .for_each(|(x, arm, v, w, w_unit, offset, body)| {
-                let k = *body as usize;
-                let omega = b.omega[k];
-                // A single sphere sits at its body's centre: no rotation of the offset needed.
-                let a = if *offset == DVec3::ZERO {
-                    DVec3::ZERO
-                } else {
-                    b.orientation[k] * *offset
-                };
-                *arm = a;
-                *x = b.position[k] + a;
-                *w = omega;
-                *w_unit = contact::constant_torque::unit_or_zero(omega);
-                *v = b.velocity[k] + omega.cross(a);
-            });
+            // The spheres of a body are consecutive: its ω̂ (a square root and a division) is
+            // found once and reused for the rest of them.
+            .for_each_init(
+                || (u32::MAX, DVec3::ZERO),
+                |unit_of, (x, arm, v, w, w_unit, offset, body)| {
+                    let k = *body as usize;
+                    let omega = b.omega[k];
+                    if unit_of.0 != *body {
+                        *unit_of = (*body, contact::constant_torque::unit_or_zero(omega));
+                    }
+                    // A single sphere sits at its body's centre: no rotation of the offset needed.
+                    let a = if *offset == DVec3::ZERO {
+                        DVec3::ZERO
+                    } else {
+                        b.orientation[k] * *offset
+                    };
+                    *arm = a;
+                    *x = b.position[k] + a;
+                    *w = omega;
+                    *w_unit = unit_of.1;
+                    *v = b.velocity[k] + omega.cross(a);
+                },
+            );
     }
 
     fn update_neighbors(&mut self) {

@@ -67,6 +67,14 @@ pub enum FunnelStatus {
     PileReachedOutlet,
     /// Pellets stayed in the funnel although the pile is below the outlet: an arch blocked it.
     Jammed,
+    /// The discharge was still going (pellets in the funnel, not at rest) when its time limit or
+    /// the run's duration came: no angle is reported.
+    DischargeUnfinished {
+        /// What ended it: `"time limit"` or `"duration reached"`.
+        ended_by: String,
+        /// Pellets still above the outlet.
+        in_funnel: usize,
+    },
     /// The run went unstable.
     Unstable(Instability),
 }
@@ -86,6 +94,23 @@ impl FunnelStatus {
                 "the funnel outlet jammed: pellets stayed in the funnel above a pile that does not \
                  reach it"
                     .into()
+            }
+            FunnelStatus::DischargeUnfinished {
+                ended_by,
+                in_funnel,
+            } => {
+                let (what, key) = if ended_by == "time limit" {
+                    (
+                        "discharge_time_limit",
+                        "experiment.funnel_repose.discharge_time_limit",
+                    )
+                } else {
+                    ("the run's duration", "simulation.duration")
+                };
+                format!(
+                    "discharge unfinished: {what} came with {in_funnel} pellets still in the \
+                     funnel, not at rest (so not a jam); no angle (raise {key})"
+                )
             }
             FunnelStatus::Unstable(e) => format!("unstable: {e}"),
         }
@@ -242,6 +267,13 @@ pub fn run<E>(
     )? {
         Err(e) => return Ok(finish(records, FunnelStatus::Unstable(e), sim, phases)),
         Ok(why) if why == "funnel empty" => {}
+        Ok(why) if why != "flow stopped" => {
+            let unfinished = FunnelStatus::DischargeUnfinished {
+                ended_by: why,
+                in_funnel: in_funnel(sim, outlet_z),
+            };
+            return Ok(finish(records, unfinished, sim, phases));
+        }
         Ok(_) => {
             let stuck = if pile_at_outlet(sim, phases) {
                 FunnelStatus::PileReachedOutlet

@@ -54,3 +54,42 @@ fn reduced_piling_test_runs_end_to_end() {
     assert!(out.join("pile.png").exists() && out.join("pile.svg").exists());
     assert!(out.join("vtk/particles.pvd").exists());
 }
+
+/// A discharge cut short by its time limit, with pellets still flowing, is not a jam: the run
+/// says so, names the key to raise and reports no angle (a jam is the flow at rest with the pile
+/// below the outlet).
+#[test]
+fn a_discharge_cut_short_is_reported_as_unfinished_not_as_a_jam() {
+    let case = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/cases/funnel-small.toml");
+    let text = std::fs::read_to_string(case).unwrap().replace(
+        "count = 300\n",
+        "count = 300\ndischarge_time_limit = \"0.05 s\"\n",
+    );
+    let dir = std::env::temp_dir().join(format!("repose-funnel-cut-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let cut = dir.join("funnel-cut.toml");
+    std::fs::write(&cut, text).unwrap();
+    let out = dir.join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_repose"))
+        .args([
+            "run",
+            cut.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let status = s["status"].as_str().unwrap();
+    assert!(
+        status.starts_with("discharge unfinished: discharge_time_limit came with")
+            && status.contains("experiment.funnel_repose.discharge_time_limit"),
+        "{status}"
+    );
+    assert!(s["angle_of_repose_deg"].is_null(), "{s:#}");
+    assert_eq!(s["experiment"]["phases"][1]["ended_by"], "time limit");
+}
