@@ -453,6 +453,12 @@ values = [0.2, 0.4]
     let estimate = s["calibration"]["estimate"].as_f64().unwrap();
     assert!(estimate.is_finite(), "{s:#}");
     assert_eq!(s["simulations"], 12);
+    // The estimate was on disk and on screen before the confirmation and validation ran.
+    assert_eq!(json(&out.join("estimate.json")), s["calibration"]);
+    assert!(
+        t.contains("from 6 design run(s); confirmation and validation at the estimate next"),
+        "{t}"
+    );
     let runs = read_csv(&out.join("runs.csv"));
     assert_eq!(runs.len(), 12);
     let stages: Vec<&str> = runs.iter().map(|r| r["stage"].as_str()).collect();

@@ -722,6 +722,31 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
         .map_err(|e| StudyErrors::from(StudyError::new(&study.label, "calibration.target", e)))?;
     let calibration = lab::calibrate(&trials, target, &options)
         .map_err(|e| format!("{e} ({} design run(s) with a response)", trials.len()));
+    // On disk and on screen before the confirmation and validation runs, which may take hours:
+    // an interrupted calibration keeps its estimate.
+    crate::output::write_json_atomic(out.join("estimate.json"), &estimate_json(&c, &calibration))
+        .map_err(|e| anyhow::anyhow!("writing estimate.json: {e}"))?;
+    if opts.progress {
+        let bound = |b: Option<f64>| b.map_or_else(|| "unbounded".to_string(), report::sig);
+        match &calibration {
+            Ok(cal) => eprintln!(
+                "{} = {} ({:.0} % interval {} to {}{}), from {} design run(s); confirmation and \
+                 validation at the estimate next",
+                c.name,
+                report::sig(cal.estimate),
+                100.0 * cal.confidence,
+                bound(cal.interval.lower),
+                bound(cal.interval.upper),
+                if cal.extrapolated {
+                    ", extrapolated"
+                } else {
+                    ""
+                },
+                cal.observations,
+            ),
+            Err(e) => eprintln!("no estimate of {}: {e}", c.name),
+        }
+    }
 
     // 3. Confirmation and validation at the estimate.
     let mut later_points: Vec<Point> = Vec::new();
@@ -1047,21 +1072,12 @@ fn target_words(t: &Target) -> String {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn calibration_json(
-    study: &Study,
+/// The fit and its inversion, for `study.json` and `estimate.json`.
+fn estimate_json(
     c: &file::Calibration,
     calibration: &Result<lab::Calibration, String>,
-    confirmation: &Option<Result<Confirmation, String>>,
-    design: &[PointStats],
-    confirmation_stats: &[PointStats],
-    validation: &[PointStats],
-    results: &[RunResult],
-    date: &str,
-    wall_time: f64,
-    opts: &StudyOptions,
 ) -> serde_json::Value {
-    let cal = match calibration {
+    match calibration {
         Ok(cal) => serde_json::json!({
             "parameter": c.name,
             "paths": c.paths.iter().map(|p| p.text().to_string()).collect::<Vec<_>>(),
@@ -1082,7 +1098,24 @@ fn calibration_json(
             "lack_of_fit_p": cal.lack_of_fit.map(|q| q.p),
         }),
         Err(e) => serde_json::json!({ "error": e }),
-    };
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn calibration_json(
+    study: &Study,
+    c: &file::Calibration,
+    calibration: &Result<lab::Calibration, String>,
+    confirmation: &Option<Result<Confirmation, String>>,
+    design: &[PointStats],
+    confirmation_stats: &[PointStats],
+    validation: &[PointStats],
+    results: &[RunResult],
+    date: &str,
+    wall_time: f64,
+    opts: &StudyOptions,
+) -> serde_json::Value {
+    let cal = estimate_json(c, calibration);
     let conf = match confirmation {
         Some(Ok(k)) => serde_json::json!({
             "n": k.sample.n, "mean": k.sample.mean, "sd": k.sample.sd,
