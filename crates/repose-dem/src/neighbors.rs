@@ -398,23 +398,26 @@ impl NeighborList {
                     let bi = s.body[i];
                     let (cx, cy, cz) = cell_index(pi);
                     js.clear();
+                    // The three cells x − 1..=x + 1 of a row are consecutive in the grid, so a
+                    // row is one slice of `sorted`. A candidate is kept without a branch (j > i,
+                    // another body, within reach): the three tests are unpredictable, and
+                    // mispredicting them cost most of the build in a dense multisphere pile.
+                    let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(nx - 1));
                     for z in cz.saturating_sub(1)..=(cz + 1).min(nz - 1) {
                         for y in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
-                            for x in cx.saturating_sub(1)..=(cx + 1).min(nx - 1) {
-                                let c = x + nx * (y + ny * z);
-                                for &j in
-                                    &sorted[cell_start[c] as usize..cell_start[c + 1] as usize]
-                                {
-                                    let ju = j as usize;
-                                    if ju <= i || s.body[ju] == bi {
-                                        continue;
-                                    }
-                                    let reach = ri + s.radius[ju] + skin;
-                                    if (s.position[ju] - pi).length_squared() < reach * reach {
-                                        js.push(j);
-                                    }
-                                }
+                            let row = nx * (y + ny * z);
+                            let cells =
+                                cell_start[row + x0] as usize..cell_start[row + x1 + 1] as usize;
+                            let mut kept = js.len();
+                            js.resize(kept + cells.len(), 0);
+                            for &j in &sorted[cells] {
+                                let ju = j as usize;
+                                let reach = ri + s.radius[ju] + skin;
+                                let near = (s.position[ju] - pi).length_squared() < reach * reach;
+                                js[kept] = j;
+                                kept += usize::from(near & (ju > i) & (s.body[ju] != bi));
                             }
+                            js.truncate(kept);
                         }
                     }
                     js.sort_unstable();
