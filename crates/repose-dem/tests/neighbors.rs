@@ -41,7 +41,7 @@ fn scattered_world(seed: u64, bodies: usize, stray: usize, spread: f64) -> World
     for k in 2..=8 {
         let chain = PelletChain::with_length(k, 6e-3, 6e-3 + 2.8e-3 * (k - 1) as f64).unwrap();
         w.shapes
-            .push(Shape::from_spheres(&format!("p{k}"), &chain.sphere_centres()).unwrap());
+            .push(Shape::from_spheres(format!("p{k}"), &chain.sphere_centres()).unwrap());
     }
     let shapes = w.shapes.len();
     let mut rng = Lcg(seed);
