@@ -47,43 +47,71 @@ pub fn rotate(q: DQuat, inverse_inertia: DVec3, l: DVec3, h: f64, isotropic: boo
         let r = DQuat::from_xyzw(a.x, a.y, a.z, cos_x);
         return renormalize(r * q);
     }
-    let mut q = q;
-    let mut lb = q.conjugate() * l;
-    // One exact rotation about body axis `axis` (0, 1, 2) for time `h`: the body turns by
-    // φ = L_k·h/I_k, so q ← q·(cos φ/2, sin φ/2·e_k) and, in the body frame, L turns by −φ about
-    // e_k. Written out per axis: a quaternion times an axis quaternion and a plane rotation of two
-    // components, instead of general products.
-    let sub = |axis: usize, h: f64, q: &mut DQuat, lb: &mut DVec3| {
-        let (l_k, inv_i) = match axis {
-            0 => (lb.x, inverse_inertia.x),
-            1 => (lb.y, inverse_inertia.y),
-            _ => (lb.z, inverse_inertia.z),
-        };
-        let half = 0.5 * l_k * inv_i * h;
-        if half == 0.0 {
-            return;
+    let mut q = [q];
+    rotate_anisotropic(&mut q, &[inverse_inertia], &[l], h);
+    q[0]
+}
+
+/// [`rotate`] for `L` bodies with anisotropic inertia at once, stage by stage across the bodies.
+/// The five sub-rotations of one body are a chain of dependent operations whose latency, not the
+/// arithmetic, bounds a body at a time; interleaving the chains of several bodies keeps the core
+/// busy. Each body's arithmetic is exactly that of [`rotate`], whatever `L`.
+#[inline]
+pub fn rotate_anisotropic<const L: usize>(
+    q: &mut [DQuat; L],
+    inverse_inertia: &[DVec3; L],
+    l: &[DVec3; L],
+    h: f64,
+) {
+    let mut lb = [DVec3::ZERO; L];
+    for k in 0..L {
+        lb[k] = q[k].conjugate() * l[k];
+    }
+    for (axis, h) in [
+        (0, 0.5 * h),
+        (1, 0.5 * h),
+        (2, h),
+        (1, 0.5 * h),
+        (0, 0.5 * h),
+    ] {
+        for k in 0..L {
+            sub_rotation(axis, h, inverse_inertia[k], &mut q[k], &mut lb[k]);
         }
-        let (s, c) = half_angle_sin_cos(half);
-        // sin φ and cos φ from the half angle.
-        let (sin, cos) = (2.0 * s * c, c * c - s * s);
-        let (w, x, y, z) = (q.w, q.x, q.y, q.z);
-        *q = match axis {
-            0 => DQuat::from_xyzw(x * c + w * s, y * c + z * s, z * c - y * s, w * c - x * s),
-            1 => DQuat::from_xyzw(x * c - z * s, y * c + w * s, z * c + x * s, w * c - y * s),
-            _ => DQuat::from_xyzw(x * c + y * s, y * c - x * s, z * c + w * s, w * c - z * s),
-        };
-        *lb = match axis {
-            0 => DVec3::new(lb.x, cos * lb.y + sin * lb.z, cos * lb.z - sin * lb.y),
-            1 => DVec3::new(cos * lb.x - sin * lb.z, lb.y, cos * lb.z + sin * lb.x),
-            _ => DVec3::new(cos * lb.x + sin * lb.y, cos * lb.y - sin * lb.x, lb.z),
-        };
+    }
+    for q in q {
+        *q = renormalize(*q);
+    }
+}
+
+/// One exact rotation about body axis `axis` (0, 1, 2) for time `h`: the body turns by
+/// φ = L_k·h/I_k, so q ← q·(cos φ/2, sin φ/2·e_k) and, in the body frame, L turns by −φ about
+/// e_k. Written out per axis: a quaternion times an axis quaternion and a plane rotation of two
+/// components, instead of general products.
+#[inline(always)]
+fn sub_rotation(axis: usize, h: f64, inverse_inertia: DVec3, q: &mut DQuat, lb: &mut DVec3) {
+    let (l_k, inv_i) = match axis {
+        0 => (lb.x, inverse_inertia.x),
+        1 => (lb.y, inverse_inertia.y),
+        _ => (lb.z, inverse_inertia.z),
     };
-    sub(0, 0.5 * h, &mut q, &mut lb);
-    sub(1, 0.5 * h, &mut q, &mut lb);
-    sub(2, h, &mut q, &mut lb);
-    sub(1, 0.5 * h, &mut q, &mut lb);
-    sub(0, 0.5 * h, &mut q, &mut lb);
-    renormalize(q)
+    let half = 0.5 * l_k * inv_i * h;
+    if half == 0.0 {
+        return;
+    }
+    let (s, c) = half_angle_sin_cos(half);
+    // sin φ and cos φ from the half angle.
+    let (sin, cos) = (2.0 * s * c, c * c - s * s);
+    let (w, x, y, z) = (q.w, q.x, q.y, q.z);
+    *q = match axis {
+        0 => DQuat::from_xyzw(x * c + w * s, y * c + z * s, z * c - y * s, w * c - x * s),
+        1 => DQuat::from_xyzw(x * c - z * s, y * c + w * s, z * c + x * s, w * c - y * s),
+        _ => DQuat::from_xyzw(x * c + y * s, y * c - x * s, z * c + w * s, w * c - z * s),
+    };
+    *lb = match axis {
+        0 => DVec3::new(lb.x, cos * lb.y + sin * lb.z, cos * lb.z - sin * lb.y),
+        1 => DVec3::new(cos * lb.x - sin * lb.z, lb.y, cos * lb.z + sin * lb.x),
+        _ => DVec3::new(cos * lb.x + sin * lb.y, cos * lb.y - sin * lb.x, lb.z),
+    };
 }
 
 /// `(sin x, cos x)`, by a series for |x| < 0.01 (error below 1e-17) and `sin_cos` above.
@@ -116,6 +144,7 @@ fn renormalize(q: DQuat) -> DQuat {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::DVec4;
 
     fn energy(q: DQuat, inertia: DVec3, l: DVec3) -> f64 {
         let lb = q.conjugate() * l;
@@ -159,6 +188,44 @@ mod tests {
             min_dot = min_dot.min((q * DVec3::Y).dot(DVec3::Y));
         }
         assert!(min_dot < -0.9, "body y axis never flipped: {min_dot}");
+    }
+
+    /// Four bodies rotated together give the bits of four rotated one at a time, including a
+    /// body turning fast enough for `sin_cos`, one with a zero body-frame component, and one at
+    /// rest (the stepper relies on it: results do not depend on how bodies are grouped).
+    #[test]
+    fn four_lanes_give_the_bits_of_one_at_a_time() {
+        let inverse_inertia = [
+            1.0 / DVec3::new(1.0, 2.0, 3.0),
+            1.0 / DVec3::new(2e-9, 4e-8, 4.1e-8),
+            1.0 / DVec3::new(1e-9, 5e-8, 5e-8),
+            1.0 / DVec3::new(3.0, 1.0, 2.0),
+        ];
+        let l = [
+            DVec3::new(3.0, -20.0, 400.0),
+            DVec3::new(1e-8, -2e-8, 3e-9),
+            DVec3::new(0.0, 1e-8, 0.0),
+            DVec3::ZERO,
+        ];
+        let mut q = [
+            DQuat::from_rotation_x(0.3),
+            DQuat::from_rotation_y(-1.2) * DQuat::from_rotation_z(0.4),
+            DQuat::IDENTITY,
+            DQuat::from_rotation_z(2.0),
+        ];
+        for _ in 0..1000 {
+            let one: Vec<DQuat> = (0..4)
+                .map(|k| rotate(q[k], inverse_inertia[k], l[k], 1e-3, false))
+                .collect();
+            rotate_anisotropic(&mut q, &inverse_inertia, &l, 1e-3);
+            for k in 0..4 {
+                assert_eq!(
+                    DVec4::from(q[k]).to_array().map(f64::to_bits),
+                    DVec4::from(one[k]).to_array().map(f64::to_bits),
+                    "body {k}"
+                );
+            }
+        }
     }
 
     #[test]

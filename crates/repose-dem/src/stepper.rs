@@ -12,7 +12,7 @@
 
 use std::time::Instant;
 
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 use rayon::prelude::*;
 
 use crate::contact::{self, ContactHistory, ContactInput, ContactModel, Rolling, RollingLever};
@@ -280,25 +280,45 @@ impl Simulation {
         let b = &mut self.world.bodies;
         let half = 0.5 * dt;
         (
-            b.position.par_iter_mut(),
-            b.velocity.par_iter_mut(),
-            b.orientation.par_iter_mut(),
-            b.angular_momentum.par_iter_mut(),
-            b.omega.par_iter_mut(),
-            b.force.par_iter(),
-            b.torque.par_iter(),
-            b.inverse_mass.par_iter(),
-            b.inverse_inertia.par_iter(),
+            b.position.par_chunks_mut(ROTATION_LANES),
+            b.velocity.par_chunks_mut(ROTATION_LANES),
+            b.orientation.par_chunks_mut(ROTATION_LANES),
+            b.angular_momentum.par_chunks_mut(ROTATION_LANES),
+            b.omega.par_chunks_mut(ROTATION_LANES),
+            b.force.par_chunks(ROTATION_LANES),
+            b.torque.par_chunks(ROTATION_LANES),
+            b.inverse_mass.par_chunks(ROTATION_LANES),
+            b.inverse_inertia.par_chunks(ROTATION_LANES),
         )
             .into_par_iter()
-            .with_min_len(1024)
+            .with_min_len(1024 / ROTATION_LANES)
             .for_each(|(x, v, q, l, w, f, t, inv_m, inv_i)| {
-                *v += *f * (*inv_m * half);
-                *l += *t * half;
-                *x += *v * dt;
-                let iso = is_isotropic(*inv_i);
-                *q = integrate::rotate(*q, *inv_i, *l, dt, iso);
-                *w = integrate::angular_velocity(*q, *inv_i, *l, iso);
+                for k in 0..x.len() {
+                    v[k] += f[k] * (inv_m[k] * half);
+                    l[k] += t[k] * half;
+                    x[k] += v[k] * dt;
+                }
+                // Pellets four at a time (the same arithmetic as one at a time).
+                let lanes = (
+                    <&mut [DQuat; ROTATION_LANES]>::try_from(&mut *q),
+                    <&[DVec3; ROTATION_LANES]>::try_from(inv_i),
+                    <&[DVec3; ROTATION_LANES]>::try_from(&*l),
+                );
+                match lanes {
+                    (Ok(q), Ok(inv_i), Ok(l)) if !inv_i.iter().any(|i| is_isotropic(*i)) => {
+                        integrate::rotate_anisotropic(q, inv_i, l, dt);
+                    }
+                    _ => {
+                        for k in 0..q.len() {
+                            q[k] =
+                                integrate::rotate(q[k], inv_i[k], l[k], dt, is_isotropic(inv_i[k]));
+                        }
+                    }
+                }
+                for k in 0..q.len() {
+                    w[k] =
+                        integrate::angular_velocity(q[k], inv_i[k], l[k], is_isotropic(inv_i[k]));
+                }
             });
     }
 
@@ -671,6 +691,10 @@ pub fn estimated_memory_bytes(spheres: usize, bodies: usize) -> usize {
         + bodies * b.memory_bytes()
         + (spheres as f64 * ESTIMATED_PAIRS_PER_SPHERE * per_pair) as usize
 }
+
+/// Bodies rotated together by [`integrate::rotate_anisotropic`]; chunks of the body store are
+/// aligned to it, so a body's lane does not depend on the thread count.
+const ROTATION_LANES: usize = 4;
 
 /// Whether the principal moments are equal (a sphere), so that ω = L/I in any frame.
 #[inline]
