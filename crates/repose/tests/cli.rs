@@ -192,3 +192,30 @@ fn export_geometry_writes_walls() {
     assert!(o.status.success(), "{}", text(&o));
     assert!(dir.join("geometry/plate.stl").exists() && dir.join("geometry/plate.vtp").exists());
 }
+
+/// Every case file shipped under `cases/` passes `repose check` (a case edited or added there
+/// that no longer loads, or names a missing CSV or STL, fails here rather than on a user).
+#[test]
+fn every_shipped_case_passes_check() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases");
+    let mut cases = Vec::new();
+    let mut dirs = vec![root];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).expect("cases/ is readable") {
+            let p = e.expect("a directory entry").path();
+            if p.is_dir() {
+                // Not the outputs of runs made in place (CASE.out/).
+                if p.extension().is_none_or(|x| x != "out") {
+                    dirs.push(p);
+                }
+            } else if p.extension().is_some_and(|x| x == "toml") {
+                cases.push(p);
+            }
+        }
+    }
+    assert!(cases.len() >= 10, "found only {cases:?}");
+    for c in &cases {
+        let o = repose(&["check", &c.display().to_string()]);
+        assert!(o.status.success(), "{}: {}", c.display(), text(&o));
+    }
+}
