@@ -280,44 +280,53 @@ impl Simulation {
         let b = &mut self.world.bodies;
         let half = 0.5 * dt;
         (
-            b.position.par_chunks_mut(ROTATION_LANES),
-            b.velocity.par_chunks_mut(ROTATION_LANES),
-            b.orientation.par_chunks_mut(ROTATION_LANES),
-            b.angular_momentum.par_chunks_mut(ROTATION_LANES),
-            b.omega.par_chunks_mut(ROTATION_LANES),
-            b.force.par_chunks(ROTATION_LANES),
-            b.torque.par_chunks(ROTATION_LANES),
-            b.inverse_mass.par_chunks(ROTATION_LANES),
-            b.inverse_inertia.par_chunks(ROTATION_LANES),
+            b.position.par_chunks_mut(INTEGRATION_CHUNK),
+            b.velocity.par_chunks_mut(INTEGRATION_CHUNK),
+            b.orientation.par_chunks_mut(INTEGRATION_CHUNK),
+            b.angular_momentum.par_chunks_mut(INTEGRATION_CHUNK),
+            b.omega.par_chunks_mut(INTEGRATION_CHUNK),
+            b.force.par_chunks(INTEGRATION_CHUNK),
+            b.torque.par_chunks(INTEGRATION_CHUNK),
+            b.inverse_mass.par_chunks(INTEGRATION_CHUNK),
+            b.inverse_inertia.par_chunks(INTEGRATION_CHUNK),
         )
             .into_par_iter()
-            .with_min_len(1024 / ROTATION_LANES)
             .for_each(|(x, v, q, l, w, f, t, inv_m, inv_i)| {
-                for k in 0..x.len() {
-                    v[k] += f[k] * (inv_m[k] * half);
-                    l[k] += t[k] * half;
-                    x[k] += v[k] * dt;
+                let translation = x.iter_mut().zip(v.iter_mut()).zip(f).zip(inv_m);
+                for ((((x, v), f), inv_m), (l, t)) in translation.zip(l.iter_mut().zip(t)) {
+                    *v += *f * (*inv_m * half);
+                    *l += *t * half;
+                    *x += *v * dt;
                 }
-                // Pellets four at a time (the same arithmetic as one at a time).
-                let lanes = (
-                    <&mut [DQuat; ROTATION_LANES]>::try_from(&mut *q),
-                    <&[DVec3; ROTATION_LANES]>::try_from(inv_i),
-                    <&[DVec3; ROTATION_LANES]>::try_from(&*l),
-                );
-                match lanes {
-                    (Ok(q), Ok(inv_i), Ok(l)) if !inv_i.iter().any(|i| is_isotropic(*i)) => {
-                        integrate::rotate_anisotropic(q, inv_i, l, dt);
-                    }
-                    _ => {
-                        for k in 0..q.len() {
-                            q[k] =
-                                integrate::rotate(q[k], inv_i[k], l[k], dt, is_isotropic(inv_i[k]));
+                // Pellets four at a time where four follow each other; each body's arithmetic is
+                // the same either way, so the grouping does not change the results.
+                let mut k = 0;
+                while k < q.len() {
+                    let iso = is_isotropic(inv_i[k]);
+                    let lanes = !iso
+                        && k + ROTATION_LANES <= q.len()
+                        && !inv_i[k + 1..k + ROTATION_LANES]
+                            .iter()
+                            .any(|i| is_isotropic(*i));
+                    if lanes {
+                        let r = k..k + ROTATION_LANES;
+                        let (Ok(qs), Ok(is), Ok(ls)) = (
+                            <&mut [DQuat; ROTATION_LANES]>::try_from(&mut q[r.clone()]),
+                            <&[DVec3; ROTATION_LANES]>::try_from(&inv_i[r.clone()]),
+                            <&[DVec3; ROTATION_LANES]>::try_from(&l[r.clone()]),
+                        ) else {
+                            unreachable!("slices of ROTATION_LANES bodies")
+                        };
+                        integrate::rotate_anisotropic(qs, is, ls, dt);
+                        for j in r {
+                            w[j] = integrate::angular_velocity(q[j], inv_i[j], l[j], false);
                         }
+                        k += ROTATION_LANES;
+                    } else {
+                        q[k] = integrate::rotate(q[k], inv_i[k], l[k], dt, iso);
+                        w[k] = integrate::angular_velocity(q[k], inv_i[k], l[k], iso);
+                        k += 1;
                     }
-                }
-                for k in 0..q.len() {
-                    w[k] =
-                        integrate::angular_velocity(q[k], inv_i[k], l[k], is_isotropic(inv_i[k]));
                 }
             });
     }
@@ -692,9 +701,11 @@ pub fn estimated_memory_bytes(spheres: usize, bodies: usize) -> usize {
         + (spheres as f64 * ESTIMATED_PAIRS_PER_SPHERE * per_pair) as usize
 }
 
-/// Bodies rotated together by [`integrate::rotate_anisotropic`]; chunks of the body store are
-/// aligned to it, so a body's lane does not depend on the thread count.
+/// Bodies rotated together by [`integrate::rotate_anisotropic`].
 const ROTATION_LANES: usize = 4;
+
+/// Bodies per task of the first half step.
+const INTEGRATION_CHUNK: usize = 1024;
 
 /// Whether the principal moments are equal (a sphere), so that ω = L/I in any frame.
 #[inline]
