@@ -7,18 +7,6 @@ use repose_dem::contact::{ContactModel, Rolling};
 use repose_dem::glam::DVec3;
 use repose_dem::stepper::Simulation;
 
-/// A deterministic pseudo-random sequence (64-bit LCG, Knuth MMIX constants) for test set-ups.
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 fn box_walls(w: &mut repose_dem::world::World, half: f64) {
     for (k, n) in [
         DVec3::X,

@@ -13,18 +13,6 @@ use repose_dem::neighbors::NeighborList;
 use repose_dem::shape::Shape;
 use repose_dem::world::{BodyState, World};
 
-/// A deterministic pseudo-random sequence (64-bit LCG, Knuth MMIX constants).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// Spheres of radii 2–3 mm and pellets of 2–8 overlapping 6 mm spheres, packed at random in a
 /// 60 mm box, plus `stray` bodies scattered over a box `spread` wide (a pellet that fell far
 /// below the pile enlarges the grid's cells).

@@ -113,3 +113,15 @@ pub fn simulation(world: World, dt: f64, skin: f64) -> Simulation {
 pub fn rel(a: f64, b: f64) -> f64 {
     (a / b - 1.0).abs()
 }
+
+/// A deterministic pseudo-random sequence (64-bit LCG, Knuth MMIX constants) for test set-ups.
+pub struct Lcg(pub u64);
+impl Lcg {
+    pub fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
