@@ -303,20 +303,15 @@ impl Simulation {
                 let mut k = 0;
                 while k < q.len() {
                     let iso = is_isotropic(inv_i[k]);
-                    let lanes = !iso
-                        && k + ROTATION_LANES <= q.len()
-                        && !inv_i[k + 1..k + ROTATION_LANES]
-                            .iter()
-                            .any(|i| is_isotropic(*i));
-                    if lanes {
-                        let r = k..k + ROTATION_LANES;
-                        let (Ok(qs), Ok(is), Ok(ls)) = (
+                    let r = k..(k + ROTATION_LANES).min(q.len());
+                    if !iso
+                        && let (Ok(qs), Ok(is), Ok(ls)) = (
                             <&mut [DQuat; ROTATION_LANES]>::try_from(&mut q[r.clone()]),
                             <&[DVec3; ROTATION_LANES]>::try_from(&inv_i[r.clone()]),
                             <&[DVec3; ROTATION_LANES]>::try_from(&l[r.clone()]),
-                        ) else {
-                            unreachable!("slices of ROTATION_LANES bodies")
-                        };
+                        )
+                        && !is[1..].iter().any(|i| is_isotropic(*i))
+                    {
                         integrate::rotate_anisotropic(qs, is, ls, dt);
                         for j in r {
                             w[j] = integrate::angular_velocity(q[j], inv_i[j], l[j], false);
