@@ -346,6 +346,29 @@ impl PlotSpec {
         }
     }
 
+    /// Rows of the legend: one a series, one for hollow "about" values if there are any, one a
+    /// curve and its band, a level, a mark and its band (the order `draw` writes them in).
+    pub fn legend_entries(&self) -> usize {
+        let approximate = self
+            .series
+            .iter()
+            .flat_map(|s| &s.points)
+            .any(Point::is_approximate);
+        self.series.len()
+            + usize::from(approximate)
+            + self
+                .curves
+                .iter()
+                .map(|c| 1 + usize::from(c.band.is_some()))
+                .sum::<usize>()
+            + self.levels.len()
+            + self
+                .marks
+                .iter()
+                .map(|m| 1 + usize::from(m.band.is_some()))
+                .sum::<usize>()
+    }
+
     /// Writes "n = …" beside every point that has a count and no label of its own.
     pub fn label_points_with_n(&mut self) {
         for p in self.series.iter_mut().flat_map(|s| s.points.iter_mut()) {
@@ -606,13 +629,19 @@ fn prepare(spec: &PlotSpec) -> Result<Range2, PlotError> {
         (lo - fraction * span, hi + fraction * span)
     };
     let x = spec.x_range.unwrap_or_else(|| padded(&xs, 0.06));
-    // Room above the data for the legend.
+    // Room above (or below) the data for the legend box and the "n = …" labels over the top
+    // points, in pixels of the plotting area, so that the box covers no data.
     let y = spec.y_range.unwrap_or_else(|| {
         let (lo, hi) = padded(&ys, 0.08);
-        let extra = 0.12 * (1 + spec.series.len() + 2 * spec.curves.len()) as f64 * (hi - lo) / 4.0;
+        let plot_px =
+            f64::from(spec.height) - f64::from(title_height(spec) + 2 * MARGIN + X_LABEL_AREA);
+        let legend_px =
+            f64::from(LEGEND_OFFSET + LEGEND_ROW * spec.legend_entries() as u32 + POINT_LABEL_RISE);
+        let fraction = (legend_px / plot_px).min(0.6);
+        let span = (hi - lo) / (1.0 - fraction);
         match spec.legend {
-            LegendPosition::UpperLeft | LegendPosition::UpperRight => (lo, hi + extra),
-            LegendPosition::LowerLeft | LegendPosition::LowerRight => (lo - extra, hi),
+            LegendPosition::UpperLeft | LegendPosition::UpperRight => (lo, lo + span),
+            LegendPosition::LowerLeft | LegendPosition::LowerRight => (hi - span, hi),
         }
     });
     if !(x.0 < x.1 && y.0 < y.1) {
@@ -627,6 +656,18 @@ type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::Er
 
 const MARGIN: u32 = 20;
 const MARKER_SIZE: i32 = 6;
+const X_LABEL_AREA: u32 = 56;
+/// The legend box's distance from the plot's edge, and the height of one of its rows, as
+/// plotters draws them with a 15 px font [px].
+const LEGEND_OFFSET: u32 = 5;
+const LEGEND_ROW: u32 = 22;
+/// How far a point's "n = …" label reaches above the point, with a gap [px].
+const POINT_LABEL_RISE: u32 = 30;
+
+/// Height of the title (and subtitle) strip [px].
+fn title_height(spec: &PlotSpec) -> u32 {
+    if spec.subtitle.is_some() { 62 } else { 46 }
+}
 
 fn rgb(c: Colour) -> RGBColor {
     RGBColor(c[0], c[1], c[2])
@@ -692,8 +733,7 @@ fn draw<DB: DrawingBackend>(
     ((x0, x1), (y0, y1)): Range2,
 ) -> DrawResult<DB> {
     root.fill(&WHITE)?;
-    let title_height = if spec.subtitle.is_some() { 62 } else { 46 };
-    let (title_area, chart_area) = root.split_vertically(title_height);
+    let (title_area, chart_area) = root.split_vertically(title_height(spec));
     title_area.draw_text(
         &spec.title,
         &TextStyle::from((FAMILY, 24).into_font()).color(&BLACK),
@@ -708,7 +748,7 @@ fn draw<DB: DrawingBackend>(
     }
     let mut chart = ChartBuilder::on(&chart_area)
         .margin(MARGIN)
-        .x_label_area_size(56)
+        .x_label_area_size(X_LABEL_AREA)
         .y_label_area_size(76)
         .build_cartesian_2d(x0..x1, y0..y1)?;
     let x_format = move |v: &f64| tick_label(*v, x1 - x0);

@@ -41,6 +41,7 @@ fn check(spec: &PlotSpec, dir: &Path, name: &str, must_contain: &[&str]) {
         // they had XML specials; ours have none.
         assert!(svg.contains(text), "{name}.svg lacks '{text}'");
     }
+    assert_legend_covers_no_data(&svg, name);
     let decoder = png::Decoder::new(BufReader::new(File::open(&png_path).unwrap()));
     let mut reader = decoder.read_info().unwrap();
     assert_eq!(
@@ -50,6 +51,62 @@ fn check(spec: &PlotSpec, dir: &Path, name: &str, must_contain: &[&str]) {
     let mut pixels = vec![0; reader.output_buffer_size().unwrap()];
     reader.next_frame(&mut pixels).unwrap();
     assert!(pixels.iter().any(|&p| p < 100), "{name}.png is blank");
+}
+
+/// The value of attribute `name` in one SVG tag.
+fn attribute<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
+    let start = tag.find(&format!(" {name}=\""))? + name.len() + 3;
+    let len = tag[start..].find('"')?;
+    Some(&tag[start..start + len])
+}
+
+/// The tags `<kind …>` of an SVG in document order, each with its byte offset.
+fn tags<'a>(svg: &'a str, kind: &str) -> Vec<(usize, &'a str)> {
+    let open = format!("<{kind} ");
+    svg.match_indices(&open)
+        .map(|(at, _)| (at, &svg[at..at + svg[at..].find('>').unwrap()]))
+        .collect()
+}
+
+/// The legend box (plotters draws it as a white rectangle at opacity 0.9, after the data) must
+/// not lie over any data marker or "n = …" label box drawn before it.
+fn assert_legend_covers_no_data(svg: &str, name: &str) {
+    let number = |tag: &str, key: &str| -> f64 { attribute(tag, key).unwrap().parse().unwrap() };
+    let rects = tags(svg, "rect");
+    let Some(&(legend_at, legend)) = rects
+        .iter()
+        .find(|(_, t)| attribute(t, "opacity") == Some("0.9"))
+    else {
+        panic!("{name}.svg has no legend box");
+    };
+    let (x0, y0) = (number(legend, "x"), number(legend, "y"));
+    let (x1, y1) = (x0 + number(legend, "width"), y0 + number(legend, "height"));
+    let inside = |x: f64, y: f64| x > x0 && x < x1 && y > y0 && y < y1;
+    for &(at, label) in rects
+        .iter()
+        .filter(|(at, t)| *at < legend_at && attribute(t, "opacity") == Some("0.85"))
+    {
+        let (lx, ly) = (number(label, "x"), number(label, "y"));
+        let (lw, lh) = (number(label, "width"), number(label, "height"));
+        let overlaps = lx < x1 && lx + lw > x0 && ly < y1 && ly + lh > y0;
+        assert!(
+            !overlaps,
+            "{name}.svg: the legend covers the point label at byte {at}"
+        );
+    }
+    for (at, marker) in tags(svg, "polygon")
+        .into_iter()
+        .filter(|(at, _)| *at < legend_at)
+    {
+        for xy in attribute(marker, "points").unwrap().split_whitespace() {
+            let (x, y) = xy.split_once(',').unwrap();
+            let (x, y) = (x.parse().unwrap(), y.parse().unwrap());
+            assert!(
+                !inside(x, y),
+                "{name}.svg: the legend covers the marker at byte {at}"
+            );
+        }
+    }
 }
 
 /// Deterministic scatter for the made-up simulation points (not a simulation result).
@@ -97,6 +154,8 @@ fn study_plots_are_written_and_read_well() {
     );
     spec.subtitle =
         Some("μ_pw = 0.2, μ_roll = 0.02; experiment: the paper's text (§3.1, §3.2)".into());
+    // The pellet-bed points, highest and under the legend's corner, carry labels too.
+    spec.label_points_with_n();
     let experiment = &spec.series[2];
     assert_eq!(
         experiment.points.len(),

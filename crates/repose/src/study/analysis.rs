@@ -306,7 +306,22 @@ pub fn grid_plot(labels: &Labels, axis: &Axis, groups: &[PlotGroup<'_>]) -> Opti
                 }
             }
         }
-        for (key, (sim, exp)) in keys.iter().zip(by_key) {
+        // An experiment that every series of the group meets alike (it names none of the other
+        // parameters, as the paper's data name only the drop height and the base) is one series,
+        // not one per series and not labelled with parameters it does not have.
+        let mut experiments: Vec<(&str, Vec<plots::Point>)> = by_key
+            .iter()
+            .zip(&keys)
+            .filter(|((_, exp), _)| !exp.is_empty())
+            .map(|((_, exp), key)| (key.as_str(), exp.clone()))
+            .collect();
+        if experiments.windows(2).all(|w| w[0].1 == w[1].1) {
+            experiments.truncate(1);
+            if let Some(only) = experiments.first_mut() {
+                only.0 = "";
+            }
+        }
+        for (key, (sim, _)) in keys.iter().zip(by_key) {
             let label = match (group.label.as_str(), key.is_empty()) {
                 (l, true) => format!("{l}, mean ± SD"),
                 (l, false) => format!("{l}, {key}, mean ± SD"),
@@ -315,17 +330,17 @@ pub fn grid_plot(labels: &Labels, axis: &Axis, groups: &[PlotGroup<'_>]) -> Opti
                 let colour = SIMULATION_COLOURS[series.len() % SIMULATION_COLOURS.len()];
                 series.push(Series::simulation(label, sim, colour));
             }
-            if !exp.is_empty() {
-                let colour = EXPERIMENT_COLOURS[experiment_series.len() % EXPERIMENT_COLOURS.len()];
-                let label = if key.is_empty() && groups.len() == 1 {
-                    "experiment, mean ± SD".to_string()
-                } else if key.is_empty() {
-                    format!("experiment, {}", group.label)
-                } else {
-                    format!("experiment, {key}")
-                };
-                experiment_series.push(Series::experiment(label, exp, colour));
-            }
+        }
+        for (key, exp) in experiments {
+            let colour = EXPERIMENT_COLOURS[experiment_series.len() % EXPERIMENT_COLOURS.len()];
+            let label = if key.is_empty() && groups.len() == 1 {
+                "experiment, mean ± SD".to_string()
+            } else if key.is_empty() {
+                format!("experiment, {}", group.label)
+            } else {
+                format!("experiment, {key}")
+            };
+            experiment_series.push(Series::experiment(label, exp, colour));
         }
     }
     if series.is_empty() && experiment_series.is_empty() {
@@ -516,6 +531,68 @@ mod tests {
         assert_eq!(spec.series.len(), 1);
         assert_eq!(spec.levels.len(), 1);
         assert!(plots::plot_svg(&spec).unwrap().contains("<svg"));
+    }
+
+    #[test]
+    fn an_experiment_met_alike_by_every_series_is_drawn_once_under_its_base() {
+        // Two values of a second parameter at each drop height (as a μ_roll sweep over the
+        // validation heights): the experiment names only the drop height, so it is one series
+        // labelled by the group, not one per μ_roll value labelled with a μ_roll it does not have.
+        let exp = |x: f64, mean: f64| Experiment {
+            point: vec![(
+                "experiment.funnel_repose.drop_height".into(),
+                toml::Value::Float(x),
+            )],
+            mean,
+            sd: Some(0.7),
+            n: Some(6),
+            tolerance: None,
+            source: None,
+        };
+        let mut points = Vec::new();
+        for (k, (h, mean)) in [(0.09, 24.5), (0.105, 24.1)].into_iter().enumerate() {
+            for (j, mu) in [0.01, 0.02].into_iter().enumerate() {
+                let mut p = point(2 * k + j, mu, Some(exp(h, mean)));
+                p.values = vec![
+                    ("drop_height".into(), toml::Value::Float(h)),
+                    ("mu_roll".into(), toml::Value::Float(mu)),
+                ];
+                points.push(p);
+            }
+        }
+        let results: Vec<RunResult> = (0..points.len())
+            .flat_map(|p| (0..2).map(move |r| result(p, r, RunStatus::Ok, Some(23.0 + r as f64))))
+            .collect();
+        let stats = point_stats(&points, &results);
+        let axis = choose_axis(&points, &[]).unwrap();
+        assert_eq!(axis.name, "drop_height");
+        let labels = Labels {
+            title: "t".into(),
+            subtitle: None,
+            response: "angle [°]".into(),
+            angle: true,
+        };
+        let groups = [
+            PlotGroup {
+                label: "metal base".into(),
+                stats: &stats,
+            },
+            PlotGroup {
+                label: "pellet base".into(),
+                stats: &stats[..0],
+            },
+        ];
+        let spec = grid_plot(&labels, &axis, &groups).unwrap();
+        let names: Vec<&str> = spec.series.iter().map(|s| s.label.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "metal base, mu_roll = 0.01, mean ± SD",
+                "metal base, mu_roll = 0.02, mean ± SD",
+                "experiment, metal base",
+            ]
+        );
+        assert_eq!(spec.series[2].points.len(), 2);
     }
 
     #[test]
