@@ -39,6 +39,37 @@ pub struct FunnelPhases {
     pub duration: f64,
 }
 
+/// What ended a phase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PhaseEnd {
+    /// The particles came to rest (the fill and the settle phases).
+    AtRest,
+    /// No pellet is left above the outlet (the discharge).
+    FunnelEmpty,
+    /// Pellets are left above the outlet but nothing moves: a pile at the outlet or an arch.
+    FlowStopped,
+    /// The phase's own time limit.
+    TimeLimit,
+    /// The run's `simulation.duration`.
+    DurationReached,
+    /// The run went unstable.
+    Instability,
+}
+
+impl PhaseEnd {
+    /// The words `summary.json` writes (`phases[].ended_by`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PhaseEnd::AtRest => "at rest",
+            PhaseEnd::FunnelEmpty => "funnel empty",
+            PhaseEnd::FlowStopped => "flow stopped",
+            PhaseEnd::TimeLimit => "time limit",
+            PhaseEnd::DurationReached => "duration reached",
+            PhaseEnd::Instability => "instability",
+        }
+    }
+}
+
 /// One phase as it happened.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PhaseRecord {
@@ -47,8 +78,8 @@ pub struct PhaseRecord {
     /// Simulated start and end [s].
     pub start: f64,
     pub end: f64,
-    /// How it ended, in words (`"at rest"`, `"funnel empty"`, `"time limit"`, ...).
-    pub ended_by: String,
+    /// How it ended.
+    pub ended_by: PhaseEnd,
     /// Wall-clock time spent [s].
     pub wall_time: f64,
     /// Steps taken.
@@ -70,8 +101,8 @@ pub enum FunnelStatus {
     /// The discharge was still going (pellets in the funnel, not at rest) when its time limit or
     /// the run's duration came: no angle is reported.
     DischargeUnfinished {
-        /// What ended it: `"time limit"` or `"duration reached"`.
-        ended_by: String,
+        /// What ended it: the discharge's time limit or the run's duration.
+        ended_by: PhaseEnd,
         /// Pellets still above the outlet.
         in_funnel: usize,
     },
@@ -99,7 +130,7 @@ impl FunnelStatus {
                 ended_by,
                 in_funnel,
             } => {
-                let (what, key) = if ended_by == "time limit" {
+                let (what, key) = if *ended_by == PhaseEnd::TimeLimit {
                     (
                         "discharge_time_limit",
                         "experiment.funnel_repose.discharge_time_limit",
@@ -212,8 +243,8 @@ pub fn run<E>(
                          records: &mut Vec<PhaseRecord>,
                          name: &'static str,
                          limit: f64,
-                         done: &dyn Fn(&Simulation) -> Option<String>|
-     -> Result<Result<String, Instability>, E> {
+                         done: &dyn Fn(&Simulation) -> Option<PhaseEnd>|
+     -> Result<Result<PhaseEnd, Instability>, E> {
         step_phase(
             sim,
             records,
@@ -228,9 +259,9 @@ pub fn run<E>(
 
     let rest = phases.rest;
     // 1. Fill: every pellet inserted, and the funnel's content at rest.
-    let fill_done = |sim: &Simulation| -> Option<String> {
+    let fill_done = |sim: &Simulation| -> Option<PhaseEnd> {
         let inserted = sim.factories.iter().all(|f| f.is_done());
-        (inserted && at_rest(sim, &rest)).then(|| "at rest".to_string())
+        (inserted && at_rest(sim, &rest)).then_some(PhaseEnd::AtRest)
     };
     match run_phase(
         sim,
@@ -240,7 +271,7 @@ pub fn run<E>(
         &fill_done,
     )? {
         Err(e) => return Ok(finish(records, FunnelStatus::Unstable(e), sim, phases)),
-        Ok(why) if why != "at rest" => status = FunnelStatus::TimeLimit("fill"),
+        Ok(why) if why != PhaseEnd::AtRest => status = FunnelStatus::TimeLimit("fill"),
         Ok(_) => {}
     }
 
@@ -252,11 +283,11 @@ pub fn run<E>(
 
     // 3. Discharge: until the funnel is empty, or the flow has stopped.
     let outlet_z = phases.outlet_z;
-    let discharge_done = |sim: &Simulation| -> Option<String> {
+    let discharge_done = |sim: &Simulation| -> Option<PhaseEnd> {
         if in_funnel(sim, outlet_z) == 0 {
-            return Some("funnel empty".into());
+            return Some(PhaseEnd::FunnelEmpty);
         }
-        at_rest(sim, &rest).then(|| "flow stopped".to_string())
+        at_rest(sim, &rest).then_some(PhaseEnd::FlowStopped)
     };
     match run_phase(
         sim,
@@ -266,8 +297,8 @@ pub fn run<E>(
         &discharge_done,
     )? {
         Err(e) => return Ok(finish(records, FunnelStatus::Unstable(e), sim, phases)),
-        Ok(why) if why == "funnel empty" => {}
-        Ok(why) if why != "flow stopped" => {
+        Ok(PhaseEnd::FunnelEmpty) => {}
+        Ok(why) if why != PhaseEnd::FlowStopped => {
             let unfinished = FunnelStatus::DischargeUnfinished {
                 ended_by: why,
                 in_funnel: in_funnel(sim, outlet_z),
@@ -285,7 +316,7 @@ pub fn run<E>(
     }
 
     // 4. The pile comes to rest.
-    let settle_done = |sim: &Simulation| at_rest(sim, &rest).then(|| "at rest".to_string());
+    let settle_done = |sim: &Simulation| at_rest(sim, &rest).then_some(PhaseEnd::AtRest);
     match run_phase(
         sim,
         &mut records,
@@ -294,7 +325,7 @@ pub fn run<E>(
         &settle_done,
     )? {
         Err(e) => return Ok(finish(records, FunnelStatus::Unstable(e), sim, phases)),
-        Ok(why) if why != "at rest" && status == FunnelStatus::Completed => {
+        Ok(why) if why != PhaseEnd::AtRest && status == FunnelStatus::Completed => {
             status = FunnelStatus::TimeLimit("settle")
         }
         Ok(_) => {}
@@ -312,9 +343,9 @@ fn step_phase<E>(
     check_steps: u64,
     name: &'static str,
     limit: f64,
-    done: &dyn Fn(&Simulation) -> Option<String>,
+    done: &dyn Fn(&Simulation) -> Option<PhaseEnd>,
     after_step: &mut impl FnMut(&Simulation, &'static str) -> Result<(), E>,
-) -> Result<Result<String, Instability>, E> {
+) -> Result<Result<PhaseEnd, Instability>, E> {
     let start = sim.world.time;
     let clock = std::time::Instant::now();
     let first_step = sim.world.step;
@@ -329,10 +360,10 @@ fn step_phase<E>(
             break Ok(why);
         }
         if sim.world.time - start >= limit {
-            break Ok("time limit".to_string());
+            break Ok(PhaseEnd::TimeLimit);
         }
         if sim.world.time >= phases.duration {
-            break Ok("duration reached".to_string());
+            break Ok(PhaseEnd::DurationReached);
         }
     };
     records.push(PhaseRecord {
@@ -340,8 +371,8 @@ fn step_phase<E>(
         start,
         end: sim.world.time,
         ended_by: match &ended {
-            Ok(why) => why.clone(),
-            Err(_) => "instability".into(),
+            Ok(why) => *why,
+            Err(_) => PhaseEnd::Instability,
         },
         wall_time: clock.elapsed().as_secs_f64(),
         steps: sim.world.step - first_step,

@@ -82,7 +82,7 @@ pub fn summary(
         .iter()
         .map(|p| {
             json!({
-                "phase": p.name, "start": p.start, "end": p.end, "ended_by": p.ended_by,
+                "phase": p.name, "start": p.start, "end": p.end, "ended_by": p.ended_by.as_str(),
                 "steps": p.steps, "wall_time": p.wall_time,
             })
         })
