@@ -446,25 +446,9 @@ impl World {
             .iter()
             .map(|&b| keep_body[b as usize])
             .collect();
-        let mut new_index = vec![u32::MAX; nb];
-        let mut next = 0u32;
-        for (b, &k) in keep_body.iter().enumerate() {
-            if k {
-                new_index[b] = next;
-                next += 1;
-            }
-        }
         self.bodies.for_each_column(&mut Keep(&keep_body));
         self.spheres.for_each_column(&mut Keep(&keep_sphere));
-        for body in self.spheres.body.iter_mut() {
-            *body = new_index[*body as usize];
-        }
-        let b = &mut self.bodies;
-        let mut first = 0u32;
-        for (f, &c) in b.first_sphere.iter_mut().zip(&b.sphere_count) {
-            *f = first;
-            first += c;
-        }
+        self.index_spheres_by_body();
         nb - self.bodies.len()
     }
 
@@ -484,7 +468,12 @@ impl World {
         self.spheres.for_each_column(&mut Permute {
             order: &sphere_order,
         });
-        // The derived columns: where each body's spheres start, which body owns a sphere.
+        self.index_spheres_by_body();
+    }
+
+    /// Rewrites the derived columns, where each body's spheres start and which body owns a
+    /// sphere, for spheres that lie in runs of `sphere_count`, in body order.
+    fn index_spheres_by_body(&mut self) {
         let (b, s) = (&mut self.bodies, &mut self.spheres);
         let mut first = 0u32;
         for (k, (f, &c)) in b.first_sphere.iter_mut().zip(&b.sphere_count).enumerate() {
@@ -492,6 +481,7 @@ impl World {
             s.body[first as usize..(first + c) as usize].fill(k as u32);
             first += c;
         }
+        debug_assert_eq!(first as usize, s.len());
     }
 
     /// Total kinetic energy, translational and rotational [J].
@@ -525,5 +515,86 @@ impl World {
     #[inline]
     pub fn wall_local(&self, w: usize, p: DVec3) -> DVec3 {
         p - self.walls[w].displacement
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shape::Shape;
+
+    /// Bodies of one, two and three spheres, in that order twice over.
+    fn mixed_world() -> World {
+        let material = Material {
+            name: "m".into(),
+            density: 1000.0,
+            young_modulus: 1e7,
+            poisson_ratio: 0.3,
+        };
+        let chain = |n: usize| {
+            let spheres: Vec<(DVec3, f64)> = (0..n)
+                .map(|k| (DVec3::new(0.004 * k as f64, 0.0, 0.0), 0.003))
+                .collect();
+            Shape::from_spheres(format!("chain-{n}"), &spheres).unwrap()
+        };
+        let mut w = World::new(
+            vec![material],
+            PairTable::new(1),
+            vec![chain(1), chain(2), chain(3)],
+            ContactModel::default(),
+            DVec3::ZERO,
+        );
+        for k in 0..6u32 {
+            let at = DVec3::new(0.05 * f64::from(k), 0.0, 0.0);
+            w.add_body(ShapeId(k % 3), MaterialId(0), BodyState::at_rest(at), None);
+        }
+        w
+    }
+
+    /// Each body's spheres are the run `first_sphere..+sphere_count`, owned by it, and are the
+    /// spheres it was created with (told by their uids, given in creation order).
+    fn assert_indexed(w: &World, uids_of_id: &dyn Fn(u32) -> Vec<u32>) {
+        let (b, s) = (&w.bodies, &w.spheres);
+        let mut next = 0;
+        for k in 0..b.len() {
+            let (first, count) = (b.first_sphere[k] as usize, b.sphere_count[k] as usize);
+            assert_eq!(
+                first, next,
+                "body {k}'s spheres do not follow the previous body's"
+            );
+            assert!(
+                s.body[first..first + count]
+                    .iter()
+                    .all(|&o| o as usize == k)
+            );
+            assert_eq!(s.uid[first..first + count], uids_of_id(b.id[k])[..]);
+            next += count;
+        }
+        assert_eq!(next, s.len());
+    }
+
+    #[test]
+    fn removing_and_reordering_bodies_keeps_each_body_with_its_spheres() {
+        let mut w = mixed_world();
+        // Creation order: body id k has k % 3 + 1 spheres, uids counted on from the bodies before.
+        let uids_of_id = |id: u32| -> Vec<u32> {
+            let first: u32 = (0..id).map(|k| k % 3 + 1).sum();
+            (first..first + id % 3 + 1).collect()
+        };
+        assert_indexed(&w, &uids_of_id);
+        assert_eq!(
+            w.remove_bodies(&[false, true, false, false, true, false]),
+            2
+        );
+        assert_eq!(w.bodies.id, vec![0, 2, 3, 5]);
+        assert_eq!(w.spheres.len(), 1 + 3 + 1 + 3);
+        assert_indexed(&w, &uids_of_id);
+        w.reorder_bodies(&[3, 0, 2, 1]);
+        assert_eq!(w.bodies.id, vec![5, 0, 3, 2]);
+        assert_indexed(&w, &uids_of_id);
+        assert_eq!(w.remove_bodies(&[false; 4]), 0);
+        assert_eq!(w.remove_bodies(&[true, false, false, true]), 2);
+        assert_eq!(w.bodies.id, vec![0, 3]);
+        assert_indexed(&w, &uids_of_id);
     }
 }
