@@ -363,12 +363,14 @@ pub fn grid_plot(labels: &Labels, axis: &Axis, groups: &[PlotGroup<'_>]) -> Opti
     Some(spec)
 }
 
-/// `experiment 24.1 ± 0.7 (n = 6)`.
+/// `experiment 24.1 ± 0.7 (n = 6)`: the numbers as the study file gives them (shortest form
+/// that reads back exactly), not rounded to a number of digits.
 pub fn experiment_label(e: &Experiment) -> String {
-    match (e.sd, e.n, e.tolerance) {
-        (Some(sd), Some(n), _) => format!("experiment {} ± {} (n = {n})", sig(e.mean), sig(sd)),
-        (_, _, Some(t)) => format!("experiment about {} ± {}", sig(e.mean), sig(t)),
-        _ => format!("experiment {}", sig(e.mean)),
+    let (mean, sd, n, tolerance) = (e.mean, e.sd, e.n, e.tolerance);
+    match (sd, n, tolerance) {
+        (Some(sd), Some(n), _) => format!("experiment {mean} ± {sd} (n = {n})"),
+        (_, _, Some(t)) => format!("experiment about {mean} ± {t}"),
+        _ => format!("experiment {mean}"),
     }
 }
 
@@ -530,6 +532,8 @@ mod tests {
         .unwrap();
         assert_eq!(spec.series.len(), 1);
         assert_eq!(spec.levels.len(), 1);
+        // The experiment as the study file gives it, not as "24.10 ± 0.7000".
+        assert_eq!(spec.levels[0].label, "experiment 24.1 ± 0.7 (n = 6)");
         assert!(plots::plot_svg(&spec).unwrap().contains("<svg"));
     }
 
