@@ -7,7 +7,7 @@ use clap::{Parser, Subcommand};
 /// repose — discrete element simulation of granular materials (Hertz–Mindlin spheres and
 /// multisphere pellets), built to calibrate DEM parameters against the tests a lab can run.
 #[derive(Debug, Parser)]
-#[command(name = "repose", version, about, long_about = None, propagate_version = true)]
+#[command(name = "repose", version = repose::VERSION, about, long_about = None, propagate_version = true)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,

@@ -2,6 +2,10 @@
 //! ParaView, `states.csv`, `summary.json`, geometry exports), and studies of many runs (sweeps and
 //! calibrations, [`study`]). The `repose` binary is a thin command line over this library.
 
+/// The version and the build: `0.1.0 (git 0c55643ab)`, with `, modified` when the tracked files
+/// differed from that commit (build.rs). Written into every `summary.json` and study report.
+pub const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (", env!("REPOSE_BUILD"), ")");
+
 pub mod check;
 pub mod experiment;
 pub mod frames;

@@ -384,7 +384,7 @@ fn summarize(
         sphere_steps_per_second: rate,
         threads,
         seed: case.seed,
-        version: env!("CARGO_PKG_VERSION").into(),
+        version: crate::VERSION.into(),
         model: model_summary(&w.model),
         memory_per_sphere: sim.memory_bytes() as f64 / w.spheres.len().max(1) as f64,
         neighbor_builds: sim.neighbors.builds,

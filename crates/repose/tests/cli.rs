@@ -139,6 +139,15 @@ fn run_writes_the_contract_outputs() {
     }
     assert_eq!(summary["status"], "completed");
     assert_eq!(summary["particles"], 3);
+    // The version names the build (the commit), as `repose --version` does.
+    let version = summary["version"].as_str().unwrap();
+    assert!(
+        version.starts_with(concat!(env!("CARGO_PKG_VERSION"), " (git "))
+            || version.ends_with("(not built from git)"),
+        "{version}"
+    );
+    let printed = text(&repose(&["--version"]));
+    assert_eq!(printed.trim(), format!("repose {version}"));
     let states = std::fs::read_to_string(dir.join("states.csv")).unwrap();
     let mut lines = states.lines();
     assert_eq!(

@@ -458,7 +458,7 @@ pub fn sweep(study: &Study, opts: &StudyOptions) -> Result<SweepOutcome, StudyFa
         "seed": study.seed,
         "seed_rule": "seed + 1000·point + repeat",
         "jobs": jobs_of(study, opts),
-        "repose_version": env!("CARGO_PKG_VERSION"),
+        "repose_version": crate::VERSION,
         "started": date,
         "wall_time": wall_time,
         "runs": run_counts(&results),
@@ -523,7 +523,7 @@ fn subtitle(study: &Study, base: &BaseCase, results: &[RunResult]) -> String {
         "base case {}, {ok} of {} runs with a response, repose {}",
         base.name,
         results.len(),
-        env!("CARGO_PKG_VERSION"),
+        crate::VERSION,
     ) + &if study.sweep.set.is_empty() {
         String::new()
     } else {
@@ -609,7 +609,7 @@ fn header_facts(
             "versions",
             format!(
                 "report by repose {}; runs by repose {}",
-                env!("CARGO_PKG_VERSION"),
+                crate::VERSION,
                 if versions.is_empty() { "–".to_string() } else { versions.join(", ") }
             ),
         ),
@@ -1140,7 +1140,7 @@ fn calibration_json(
         "seed": study.seed,
         "seed_rule": "seed + 1000·point + repeat",
         "jobs": jobs_of(study, opts),
-        "repose_version": env!("CARGO_PKG_VERSION"),
+        "repose_version": crate::VERSION,
         "started": date,
         "wall_time": wall_time,
         "target": { "mean": c.target.mean, "sd": c.target.sd, "n": c.target.n },

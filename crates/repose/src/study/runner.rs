@@ -337,7 +337,7 @@ fn run_one(base: &BaseCase, point: &Point, run: &Run, opts: &BatchOptions<'_>) -
         detail,
         response: None,
         wall_time: started.elapsed().as_secs_f64(),
-        version: env!("CARGO_PKG_VERSION").to_string(),
+        version: crate::VERSION.to_string(),
         reused: false,
     };
     let case = match base.build(point, run.seed, &run.id, opts.label, "run") {
