@@ -36,7 +36,8 @@ pub struct StudyArgs {
     /// for calibrate].
     #[arg(long, short)]
     pub out: Option<PathBuf>,
-    /// Runs at once, each on one thread [default: the study file's jobs, else all cores].
+    /// Runs at once; cores left over go to threads within each run [default: the study file's
+    /// jobs, else all cores].
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
     /// List the runs, what is already finished and an estimate of the cost; run nothing.

@@ -165,6 +165,45 @@ fn sweep_of_a_tiny_case_writes_every_output() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `--jobs` below the number of cores gives the cores left over to threads within each run
+/// (`summary.json` records them), and the results are the same bits whatever the split.
+#[test]
+fn cores_left_over_go_to_threads_within_each_run() {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let dir = temp("threads");
+    let study = study_file(&dir, SWEEP);
+    let mut responses = Vec::new();
+    for jobs in [1usize, 2] {
+        let out = dir.join(format!("jobs-{jobs}"));
+        let o = repose(&[
+            "sweep",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--jobs",
+            &jobs.to_string(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let runs = read_csv(&out.join("runs.csv"));
+        assert_eq!(runs.len(), 4);
+        for r in &runs {
+            let summary = json(&out.join("runs").join(&r["run"]).join("summary.json"));
+            assert_eq!(
+                summary["threads"].as_u64().unwrap() as usize,
+                (cores / jobs).max(1),
+                "jobs {jobs} on {cores} cores"
+            );
+        }
+        responses.push(
+            runs.iter()
+                .map(|r| r["response"].clone())
+                .collect::<Vec<_>>(),
+        );
+    }
+    assert_eq!(responses[0], responses[1]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn interrupted_sweep_resumes_without_repeating_or_losing_runs() {
     let dir = temp("resume");

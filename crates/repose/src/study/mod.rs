@@ -215,7 +215,8 @@ pub fn dry_run(study: &Study, opts: &StudyOptions, mode: Mode) -> Result<String,
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "study '{}' ({}): base case {}, response {}, {} job(s) at a time, one thread each",
+        "study '{}' ({}): base case {}, response {}, {} job(s) at a time (the cores left over \
+         go to threads within each run)",
         study.name,
         study.label,
         study.base_case.display(),
@@ -339,9 +340,15 @@ pub fn dry_run(study: &Study, opts: &StudyOptions, mode: Mode) -> Result<String,
             )
         };
         let wall = per_run * to_run as f64 / jobs.min(to_run.max(1)) as f64;
+        let threads = runner::threads_per_run(jobs, to_run);
+        let threads = if threads > 1 {
+            format!(" of {threads} threads each (the estimate is for one thread a run)")
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             out,
-            "  {} finished, {to_run} to run; about {} per run ({source}); about {} of wall time on {} job(s), {} of CPU time",
+            "  {} finished, {to_run} to run; about {} per run ({source}); about {} of wall time on {} job(s){threads}, {} of CPU time",
             finished_times.len(),
             duration_words(per_run),
             duration_words(wall),
@@ -600,7 +607,7 @@ fn header_facts(
         (
             "wall time",
             format!(
-                "{} for this invocation ({jobs} job(s) at a time, one thread each); {} summed over the runs",
+                "{} for this invocation ({jobs} job(s) at a time); {} summed over the runs",
                 duration_words(wall_time),
                 duration_words(cpu)
             ),

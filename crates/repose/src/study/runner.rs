@@ -1,5 +1,8 @@
-//! Running a batch of runs: several at once, each on one thread, each into its own folder,
-//! written atomically, so that an interrupted study resumes where it stopped.
+//! Running a batch of runs: several at once, each into its own folder, written atomically, so
+//! that an interrupted study resumes where it stopped. The cores are shared out: `jobs` runs at
+//! a time, and the cores left over (fewer runs to do than cores, or `--jobs` below the number of
+//! cores) go to threads within each run. A run gives the same bits on any number of threads, so
+//! this changes only how soon a study ends.
 //!
 //! A run executes into `runs/.tmp-ID/`; once its `summary.json` is written the study adds
 //! `point.json` (the point's parameter values and the seed) and renames the folder to `runs/ID/`.
@@ -80,6 +83,13 @@ pub struct BatchOptions<'a> {
     pub replace_stale: bool,
     /// The study's label, for messages.
     pub label: &'a str,
+}
+
+/// Threads for each run when `jobs` runs at a time are asked for and `to_run` are to do: the
+/// cores shared among the runs that can run at once, at least one.
+pub fn threads_per_run(jobs: usize, to_run: usize) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    (cores / jobs.clamp(1, to_run.max(1))).max(1)
 }
 
 /// The number at `path` (dotted keys, `[i]` for array entries) in a JSON value.
@@ -247,12 +257,14 @@ pub fn run_batch(
         ProgressBar::hidden()
     };
     let reused = runs.len() - total;
+    let threads = threads_per_run(opts.jobs, total);
     if opts.progress && !terminal && total > 0 {
         eprintln!(
-            "{} run(s) to do, {} already finished, {} at a time",
+            "{} run(s) to do, {} already finished, {} at a time, {} thread(s) each",
             total,
             reused,
-            opts.jobs.min(total)
+            opts.jobs.min(total),
+            threads
         );
     }
     let next = AtomicUsize::new(0);
@@ -274,7 +286,7 @@ pub fn run_batch(
             let Some(&i) = todo.get(k) else { break };
             running.fetch_add(1, Ordering::SeqCst);
             message(&bar);
-            let result = run_one(base, &points[runs[i].point], &runs[i], opts);
+            let result = run_one(base, &points[runs[i].point], &runs[i], opts, threads);
             running.fetch_sub(1, Ordering::SeqCst);
             if result.status != RunStatus::Ok {
                 failed.fetch_add(1, Ordering::SeqCst);
@@ -329,7 +341,13 @@ pub fn run_batch(
 }
 
 /// Runs one run into its temporary folder and renames it once complete.
-fn run_one(base: &BaseCase, point: &Point, run: &Run, opts: &BatchOptions<'_>) -> RunResult {
+fn run_one(
+    base: &BaseCase,
+    point: &Point,
+    run: &Run,
+    opts: &BatchOptions<'_>,
+    threads: usize,
+) -> RunResult {
     let started = Instant::now();
     let fail = |detail: String| RunResult {
         run: run.clone(),
@@ -349,7 +367,7 @@ fn run_one(base: &BaseCase, point: &Point, run: &Run, opts: &BatchOptions<'_>) -
     let _ = fs::remove_dir_all(&tmp);
     let run_opts = RunOptions {
         out_dir: tmp.clone(),
-        threads: 1,
+        threads,
         progress: false,
         export_geometry: false,
     };
