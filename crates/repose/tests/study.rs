@@ -15,6 +15,18 @@ fn repose(args: &[&str]) -> Output {
         .expect("the repose binary runs")
 }
 
+/// `repose COMMAND STUDY --out OUT` and then `extra`.
+fn study_command(command: &str, study: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        command,
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    repose(&args)
+}
+
 fn text(o: &Output) -> String {
     format!(
         "{}{}",
@@ -91,14 +103,7 @@ fn sweep_of_a_tiny_case_writes_every_output() {
     let dir = temp("sweep");
     let study = study_file(&dir, SWEEP);
     let out = dir.join("out");
-    let o = repose(&[
-        "sweep",
-        study.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--jobs",
-        "2",
-    ]);
+    let o = study_command("sweep", &study, &out, &["--jobs", "2"]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("report:"), "{}", text(&o));
     let runs = read_csv(&out.join("runs.csv"));
@@ -153,13 +158,7 @@ fn sweep_of_a_tiny_case_writes_every_output() {
     }
     assert!(!html.contains("src=\"http"), "the report is self-contained");
     // A second invocation runs nothing again.
-    let o = repose(&[
-        "sweep",
-        study.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "-q",
-    ]);
+    let o = study_command("sweep", &study, &out, &["-q"]);
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(json(&out.join("study.json"))["runs"]["executed"], 0);
     let _ = std::fs::remove_dir_all(&dir);
@@ -175,14 +174,7 @@ fn cores_left_over_go_to_threads_within_each_run() {
     let mut responses = Vec::new();
     for jobs in [1usize, 2] {
         let out = dir.join(format!("jobs-{jobs}"));
-        let o = repose(&[
-            "sweep",
-            study.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--jobs",
-            &jobs.to_string(),
-        ]);
+        let o = study_command("sweep", &study, &out, &["--jobs", &jobs.to_string()]);
         assert!(o.status.success(), "{}", text(&o));
         let runs = read_csv(&out.join("runs.csv"));
         assert_eq!(runs.len(), 4);
@@ -278,12 +270,7 @@ name = "e"
         assert!(runs_dir.join(id).join("point.json").exists(), "{id}");
     }
 
-    let o = repose(&[
-        "sweep",
-        study.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = study_command("sweep", &study, &out, &[]);
     assert!(o.status.success(), "{}", text(&o));
     let after = finals();
     assert_eq!(after.len(), 12, "{after:?}");
@@ -322,15 +309,7 @@ fn dry_run_lists_the_runs_and_their_cost() {
     let dir = temp("dry");
     let study = study_file(&dir, &format!("run_time = \"2 s\"\n{SWEEP}"));
     let out = dir.join("out");
-    let o = repose(&[
-        "sweep",
-        study.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--dry-run",
-        "-j",
-        "2",
-    ]);
+    let o = study_command("sweep", &study, &out, &["--dry-run", "-j", "2"]);
     assert!(o.status.success(), "{}", text(&o));
     let t = text(&o);
     for fragment in [
@@ -478,12 +457,7 @@ values = [0.2, 0.4]
 "#,
     );
     let out = dir.join("out");
-    let o = repose(&[
-        "calibrate",
-        study.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = study_command("calibrate", &study, &out, &[]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
     assert!(t.contains("estimate e_pw = "), "{t}");
@@ -562,13 +536,7 @@ fn report_renders_in_headless_chromium() {
     let dir = temp("chromium");
     let study = study_file(&dir, SWEEP);
     let out = dir.join("out");
-    let o = repose(&[
-        "sweep",
-        study.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "-q",
-    ]);
+    let o = study_command("sweep", &study, &out, &["-q"]);
     assert!(o.status.success(), "{}", text(&o));
     let report = out.join("report.html");
     let shot = dir.join("report.png");

@@ -466,6 +466,15 @@ mod tests {
         }
     }
 
+    fn angle_labels() -> Labels {
+        Labels {
+            title: "t".into(),
+            subtitle: None,
+            response: "angle [°]".into(),
+            angle: true,
+        }
+    }
+
     fn result(point: usize, repeat: usize, status: RunStatus, y: Option<f64>) -> RunResult {
         RunResult {
             run: Run {
@@ -515,12 +524,7 @@ mod tests {
         // The plot has the simulation and the experiment as a level.
         let axis = choose_axis(&points, &[]).unwrap();
         assert_eq!(axis.unit, "-");
-        let labels = Labels {
-            title: "t".into(),
-            subtitle: None,
-            response: "angle [°]".into(),
-            angle: true,
-        };
+        let labels = angle_labels();
         let spec = grid_plot(
             &labels,
             &axis,
@@ -570,12 +574,7 @@ mod tests {
         let stats = point_stats(&points, &results);
         let axis = choose_axis(&points, &[]).unwrap();
         assert_eq!(axis.name, "drop_height");
-        let labels = Labels {
-            title: "t".into(),
-            subtitle: None,
-            response: "angle [°]".into(),
-            angle: true,
-        };
+        let labels = angle_labels();
         let groups = [
             PlotGroup {
                 label: "metal base".into(),
