@@ -84,22 +84,42 @@ impl ColumnOp for Permute<'_> {
     }
 }
 
-impl Spheres {
-    /// Applies `op` to every column.
-    fn for_each_column(&mut self, op: &mut impl ColumnOp) {
-        op.apply(&mut self.position);
-        op.apply(&mut self.velocity);
-        op.apply(&mut self.omega);
-        op.apply(&mut self.omega_unit);
-        op.apply(&mut self.arm);
-        op.apply(&mut self.offset);
-        op.apply(&mut self.radius);
-        op.apply(&mut self.contact_mass);
-        op.apply(&mut self.body);
-        op.apply(&mut self.material);
-        op.apply(&mut self.uid);
-    }
+/// A store's columns, listed once: `for_each_column` applies a [`ColumnOp`] to each, and
+/// `memory_bytes` sums what they hold. The list destructures the store without `..`, so a column
+/// added to the struct and not here does not compile.
+macro_rules! columns {
+    ($store:ty { $($column:ident),+ $(,)? }) => {
+        impl $store {
+            /// Applies `op` to every column.
+            fn for_each_column(&mut self, op: &mut impl ColumnOp) {
+                let Self { $($column),+ } = self;
+                $(op.apply($column);)+
+            }
 
+            /// Bytes held by the store.
+            pub fn memory_bytes(&self) -> usize {
+                let Self { $($column),+ } = self;
+                0 $(+ held($column))+
+            }
+        }
+    };
+}
+
+columns!(Spheres {
+    position,
+    velocity,
+    omega,
+    omega_unit,
+    arm,
+    offset,
+    radius,
+    contact_mass,
+    body,
+    material,
+    uid,
+});
+
+impl Spheres {
     /// Reserves room for `additional` more entries, exactly (no doubling).
     pub fn reserve_exact(&mut self, additional: usize) {
         self.for_each_column(&mut ReserveExact(additional));
@@ -108,21 +128,6 @@ impl Spheres {
     /// Releases capacity beyond the length.
     pub fn shrink_to_fit(&mut self) {
         self.for_each_column(&mut ShrinkToFit);
-    }
-
-    /// Bytes held by the store.
-    pub fn memory_bytes(&self) -> usize {
-        held(&self.position)
-            + held(&self.velocity)
-            + held(&self.omega)
-            + held(&self.omega_unit)
-            + held(&self.arm)
-            + held(&self.offset)
-            + held(&self.radius)
-            + held(&self.contact_mass)
-            + held(&self.body)
-            + held(&self.material)
-            + held(&self.uid)
     }
 
     /// Number of spheres.
@@ -172,27 +177,26 @@ pub struct Bodies {
     pub torque: Vec<DVec3>,
 }
 
-impl Bodies {
-    /// Applies `op` to every column.
-    fn for_each_column(&mut self, op: &mut impl ColumnOp) {
-        op.apply(&mut self.position);
-        op.apply(&mut self.velocity);
-        op.apply(&mut self.orientation);
-        op.apply(&mut self.angular_momentum);
-        op.apply(&mut self.omega);
-        op.apply(&mut self.mass);
-        op.apply(&mut self.inertia);
-        op.apply(&mut self.inverse_mass);
-        op.apply(&mut self.inverse_inertia);
-        op.apply(&mut self.first_sphere);
-        op.apply(&mut self.sphere_count);
-        op.apply(&mut self.shape);
-        op.apply(&mut self.material);
-        op.apply(&mut self.id);
-        op.apply(&mut self.force);
-        op.apply(&mut self.torque);
-    }
+columns!(Bodies {
+    position,
+    velocity,
+    orientation,
+    angular_momentum,
+    omega,
+    mass,
+    inertia,
+    inverse_mass,
+    inverse_inertia,
+    first_sphere,
+    sphere_count,
+    shape,
+    material,
+    id,
+    force,
+    torque,
+});
 
+impl Bodies {
     /// Reserves room for `additional` more entries, exactly (no doubling).
     pub fn reserve_exact(&mut self, additional: usize) {
         self.for_each_column(&mut ReserveExact(additional));
@@ -201,26 +205,6 @@ impl Bodies {
     /// Releases capacity beyond the length.
     pub fn shrink_to_fit(&mut self) {
         self.for_each_column(&mut ShrinkToFit);
-    }
-
-    /// Bytes held by the store.
-    pub fn memory_bytes(&self) -> usize {
-        held(&self.position)
-            + held(&self.velocity)
-            + held(&self.orientation)
-            + held(&self.angular_momentum)
-            + held(&self.omega)
-            + held(&self.mass)
-            + held(&self.inertia)
-            + held(&self.inverse_mass)
-            + held(&self.inverse_inertia)
-            + held(&self.first_sphere)
-            + held(&self.sphere_count)
-            + held(&self.shape)
-            + held(&self.material)
-            + held(&self.id)
-            + held(&self.force)
-            + held(&self.torque)
     }
 
     /// Number of bodies.
