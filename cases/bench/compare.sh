@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The dense-column benchmark, repose beside LIGGGHTS and LAMMPS in one sitting
 # (docs/performance.md): LIGGGHTS and LAMMPS on one process and on two (MPI), repose on 1, 2, 1, 2
-# threads, then LAMMPS and LIGGGHTS again in the reverse order. Needs `liggghts` and `lammps`
-# (Debian packages; a missing one, or a missing `mpirun`, is skipped) and python3; builds repose
-# first.
+# threads, then LIGGGHTS and LAMMPS again on two processes and on one. Needs `liggghts` and
+# `lammps` (Debian packages; a missing one, a missing `mpirun` or a failed reference run is
+# skipped with a line that says so) and python3; builds repose first.
 #   cases/bench/compare.sh
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -28,7 +28,11 @@ reference_once() {
     fi
     run=(env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun -np "$np" "$cmd")
   fi
-  loop=$(cd "$work/$dir" && "${run[@]}" -in in.column -log none | awk '/^Loop time/ {print $4}')
+  loop=$(cd "$work/$dir" && "${run[@]}" -in in.column -log none 2>&1 | awk '/^Loop time/ {print $4}') || true
+  if [ -z "$loop" ]; then
+    echo "$(date +%T) $name $np process(es): the run printed no loop time, skipped"
+    return
+  fi
   python3 -c "print('$(date +%T) $name $np process(es): %.2f M sphere-steps/s (loop time %s s)' % (1e4 * 5e3 / $loop / 1e6, '$loop'))"
 }
 references() {

@@ -1,14 +1,20 @@
-//! Names the build: the git commit the binary was built from, and whether the tracked files
-//! differed from it, so that `summary.json` and the study reports say which code made a result
-//! (the crate version alone does not change between commits).
+//! Names the build: the git commit the binary was built from, and whether the source
+//! (`crates/`, the Cargo files, `.cargo/`) differed from it, so that `summary.json` and the study
+//! reports say which code made a result (the crate version alone does not change between commits).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn git(args: &[&str]) -> Option<String> {
+/// The files whose changes make another build: what `modified` looks at and what reruns this.
+const SOURCE: [&str; 4] = ["crates", "Cargo.toml", "Cargo.lock", ".cargo"];
+
+fn git(root: &Path, args: &[&str]) -> Option<String> {
+    // No optional locks: `git status` would otherwise rewrite .git/index, which this script
+    // watches, and every build would make the next one rerun it.
     let out = Command::new("git")
+        .arg("--no-optional-locks")
         .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(root)
         .output()
         .ok()?;
     out.status
@@ -17,17 +23,32 @@ fn git(args: &[&str]) -> Option<String> {
 }
 
 fn main() {
-    let commit = git(&["rev-parse", "--short=9", "HEAD"]);
-    let modified = git(&["status", "--porcelain", "--untracked-files=no"]).map(|s| !s.is_empty());
-    let build = match (commit, modified) {
-        (Some(c), Some(true)) => format!("git {c}, modified"),
-        (Some(c), _) => format!("git {c}"),
-        (None, _) => "not built from git".to_string(),
+    let root: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    // Only this workspace's own repository counts (not one that happens to enclose a packaged
+    // copy of the crate).
+    let own = git(&root, &["rev-parse", "--show-toplevel"])
+        .zip(root.canonicalize().ok())
+        .is_some_and(|(top, root)| Path::new(&top).canonicalize().ok() == Some(root));
+    let build = if own {
+        let commit = git(&root, &["rev-parse", "--short=9", "HEAD"]);
+        let mut status = vec!["status", "--porcelain", "--untracked-files=no", "--"];
+        status.extend(SOURCE);
+        let modified = git(&root, &status).map(|s| !s.is_empty());
+        match (commit, modified) {
+            (Some(c), Some(true)) => format!("git {c}, modified"),
+            (Some(c), _) => format!("git {c}"),
+            (None, _) => "git commit unknown".to_string(),
+        }
+    } else {
+        "not built from git".to_string()
     };
     println!("cargo:rustc-env=REPOSE_BUILD={build}");
 
-    // Again when HEAD moves (a commit, a checkout), the index changes, or a tracked file might.
-    if let Some(dir) = git(&["rev-parse", "--absolute-git-dir"]) {
+    // Again when HEAD moves (a commit, a checkout), the index changes, or a source file might.
+    if let Some(dir) = own
+        .then(|| git(&root, &["rev-parse", "--absolute-git-dir"]))
+        .flatten()
+    {
         for f in ["HEAD", "logs/HEAD", "index"] {
             let p = Path::new(&dir).join(f);
             if p.exists() {
@@ -35,8 +56,7 @@ fn main() {
             }
         }
     }
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    for f in ["crates", "Cargo.toml", "Cargo.lock", ".cargo"] {
+    for f in SOURCE {
         let p = root.join(f);
         if p.exists() {
             println!("cargo:rerun-if-changed={}", p.display());

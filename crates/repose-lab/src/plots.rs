@@ -630,14 +630,17 @@ fn prepare(spec: &PlotSpec) -> Result<Range2, PlotError> {
     };
     let x = spec.x_range.unwrap_or_else(|| padded(&xs, 0.06));
     // Room above (or below) the data for the legend box and the "n = …" labels over the top
-    // points, in pixels of the plotting area, so that the box covers no data.
+    // points, in pixels of the plotting area, so that the box covers no data. At most 60 % of
+    // the plot goes to it: a legend of more than about 12 rows (at the default size) can cover
+    // data, and a taller `height` then makes room.
     let y = spec.y_range.unwrap_or_else(|| {
         let (lo, hi) = padded(&ys, 0.08);
-        let plot_px =
-            f64::from(spec.height) - f64::from(title_height(spec) + 2 * MARGIN + X_LABEL_AREA);
+        let plot_px = (f64::from(spec.height)
+            - f64::from(title_height(spec) + 2 * MARGIN + X_LABEL_AREA))
+        .max(1.0);
         let legend_px =
-            f64::from(LEGEND_OFFSET + LEGEND_ROW * spec.legend_entries() as u32 + POINT_LABEL_RISE);
-        let fraction = (legend_px / plot_px).min(0.6);
+            f64::from(LEGEND_FRAME + LEGEND_ROW * spec.legend_entries() as u32 + POINT_LABEL_RISE);
+        let fraction = (legend_px / plot_px).clamp(0.0, 0.6);
         let span = (hi - lo) / (1.0 - fraction);
         match spec.legend {
             LegendPosition::UpperLeft | LegendPosition::UpperRight => (lo, lo + span),
@@ -657,10 +660,10 @@ type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::Er
 const MARGIN: u32 = 20;
 const MARKER_SIZE: i32 = 6;
 const X_LABEL_AREA: u32 = 56;
-/// The legend box's distance from the plot's edge, and the height of one of its rows, as
-/// plotters draws them with a 15 px font [px].
-const LEGEND_OFFSET: u32 = 5;
-const LEGEND_ROW: u32 = 22;
+/// The legend box as plotters draws it with a 15 px font, measured in our SVGs (88 px for four
+/// rows, 124 px for six, 5 px from the plot's edge): its padding and offset, and one row [px].
+const LEGEND_FRAME: u32 = 21;
+const LEGEND_ROW: u32 = 18;
 /// How far a point's "n = …" label reaches above the point, with a gap [px].
 const POINT_LABEL_RISE: u32 = 30;
 

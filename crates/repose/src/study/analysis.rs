@@ -309,18 +309,14 @@ pub fn grid_plot(labels: &Labels, axis: &Axis, groups: &[PlotGroup<'_>]) -> Opti
         // An experiment that every series of the group meets alike (it names none of the other
         // parameters, as the paper's data name only the drop height and the base) is one series,
         // not one per series and not labelled with parameters it does not have.
-        let mut experiments: Vec<(&str, Vec<plots::Point>)> = by_key
+        let alike = by_key.windows(2).all(|w| w[0].1 == w[1].1);
+        let experiments: Vec<(&str, Vec<plots::Point>)> = by_key
             .iter()
             .zip(&keys)
             .filter(|((_, exp), _)| !exp.is_empty())
-            .map(|((_, exp), key)| (key.as_str(), exp.clone()))
+            .map(|((_, exp), key)| (if alike { "" } else { key.as_str() }, exp.clone()))
+            .take(if alike { 1 } else { usize::MAX })
             .collect();
-        if experiments.windows(2).all(|w| w[0].1 == w[1].1) {
-            experiments.truncate(1);
-            if let Some(only) = experiments.first_mut() {
-                only.0 = "";
-            }
-        }
         for (key, (sim, _)) in keys.iter().zip(by_key) {
             let label = match (group.label.as_str(), key.is_empty()) {
                 (l, true) => format!("{l}, mean ± SD"),
@@ -333,12 +329,11 @@ pub fn grid_plot(labels: &Labels, axis: &Axis, groups: &[PlotGroup<'_>]) -> Opti
         }
         for (key, exp) in experiments {
             let colour = EXPERIMENT_COLOURS[experiment_series.len() % EXPERIMENT_COLOURS.len()];
-            let label = if key.is_empty() && groups.len() == 1 {
-                "experiment, mean ± SD".to_string()
-            } else if key.is_empty() {
-                format!("experiment, {}", group.label)
-            } else {
-                format!("experiment, {key}")
+            let label = match (key.is_empty(), groups.len() == 1) {
+                (true, true) => "experiment, mean ± SD".to_string(),
+                (true, false) => format!("experiment, {}", group.label),
+                (false, true) => format!("experiment, {key}"),
+                (false, false) => format!("experiment, {}, {key}", group.label),
             };
             experiment_series.push(Series::experiment(label, exp, colour));
         }
@@ -596,6 +591,32 @@ mod tests {
             ]
         );
         assert_eq!(spec.series[2].points.len(), 2);
+
+        // An experiment that names μ_roll too meets one series only: it keeps that value and
+        // the group in its label.
+        for p in points
+            .iter_mut()
+            .filter(|p| p.values[1].1.as_float() != Some(0.01))
+        {
+            p.experiment = None;
+        }
+        let stats = point_stats(&points, &results);
+        let groups = [
+            PlotGroup {
+                label: "metal base".into(),
+                stats: &stats,
+            },
+            PlotGroup {
+                label: "pellet base".into(),
+                stats: &stats[..0],
+            },
+        ];
+        let spec = grid_plot(&labels, &axis, &groups).unwrap();
+        assert_eq!(
+            spec.series[2].label,
+            "experiment, metal base, mu_roll = 0.01"
+        );
+        assert_eq!(spec.series.len(), 3);
     }
 
     #[test]

@@ -341,14 +341,16 @@ pub fn dry_run(study: &Study, opts: &StudyOptions, mode: Mode) -> Result<String,
         };
         let wall = per_run * to_run as f64 / jobs.min(to_run.max(1)) as f64;
         let threads = runner::threads_per_run(jobs, to_run);
+        // The time per run is the finished runs' own (on however many threads they had) or the
+        // study file's; with threads to spare the runs may take less.
         let threads = if threads > 1 {
-            format!(" of {threads} threads each (the estimate is for one thread a run)")
+            format!(" of {threads} threads each")
         } else {
             String::new()
         };
         let _ = writeln!(
             out,
-            "  {} finished, {to_run} to run; about {} per run ({source}); about {} of wall time on {} job(s){threads}, {} of CPU time",
+            "  {} finished, {to_run} to run; about {} per run ({source}); about {} of wall time on {} job(s){threads}, {} of run time summed",
             finished_times.len(),
             duration_words(per_run),
             duration_words(wall),
