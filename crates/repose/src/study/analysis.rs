@@ -566,21 +566,24 @@ mod tests {
         let results: Vec<RunResult> = (0..points.len())
             .flat_map(|p| (0..2).map(move |r| result(p, r, RunStatus::Ok, Some(23.0 + r as f64))))
             .collect();
-        let stats = point_stats(&points, &results);
-        let axis = choose_axis(&points, &[]).unwrap();
-        assert_eq!(axis.name, "drop_height");
-        let labels = angle_labels();
-        let groups = [
-            PlotGroup {
-                label: "metal base".into(),
-                stats: &stats,
-            },
-            PlotGroup {
-                label: "pellet base".into(),
-                stats: &stats[..0],
-            },
-        ];
-        let spec = grid_plot(&labels, &axis, &groups).unwrap();
+        // The metal base has the points, the pellet base none.
+        let plot_two_bases = |points: &[Point], results: &[RunResult]| {
+            let stats = point_stats(points, results);
+            let axis = choose_axis(points, &[]).unwrap();
+            assert_eq!(axis.name, "drop_height");
+            let groups = [
+                PlotGroup {
+                    label: "metal base".into(),
+                    stats: &stats,
+                },
+                PlotGroup {
+                    label: "pellet base".into(),
+                    stats: &stats[..0],
+                },
+            ];
+            grid_plot(&angle_labels(), &axis, &groups).unwrap()
+        };
+        let spec = plot_two_bases(&points, &results);
         let names: Vec<&str> = spec.series.iter().map(|s| s.label.as_str()).collect();
         assert_eq!(
             names,
@@ -600,18 +603,7 @@ mod tests {
         {
             p.experiment = None;
         }
-        let stats = point_stats(&points, &results);
-        let groups = [
-            PlotGroup {
-                label: "metal base".into(),
-                stats: &stats,
-            },
-            PlotGroup {
-                label: "pellet base".into(),
-                stats: &stats[..0],
-            },
-        ];
-        let spec = grid_plot(&labels, &axis, &groups).unwrap();
+        let spec = plot_two_bases(&points, &results);
         assert_eq!(
             spec.series[2].label,
             "experiment, metal base, mu_roll = 0.01"
