@@ -42,6 +42,14 @@ fn check(spec: &PlotSpec, dir: &Path, name: &str, must_contain: &[&str]) {
         assert!(svg.contains(text), "{name}.svg lacks '{text}'");
     }
     assert_legend_covers_no_data(&svg, name);
+    // The headroom is reckoned from `legend_entries`: it must count the rows drawn (the legend's
+    // texts follow its box).
+    let legend_at = svg.find("opacity=\"0.9\"").expect("a legend box");
+    assert_eq!(
+        svg[legend_at..].matches("<text").count(),
+        spec.legend_entries(),
+        "{name}.svg: legend rows"
+    );
     let decoder = png::Decoder::new(BufReader::new(File::open(&png_path).unwrap()));
     let mut reader = decoder.read_info().unwrap();
     assert_eq!(

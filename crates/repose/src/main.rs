@@ -43,9 +43,7 @@ fn main() -> ExitCode {
                 eprintln!("error: --threads must be at least 1");
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
-            let threads = args
-                .threads
-                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let threads = args.threads.unwrap_or_else(repose::cores);
             let opts = run::RunOptions {
                 out_dir: args
                     .out

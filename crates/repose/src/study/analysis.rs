@@ -309,15 +309,13 @@ pub fn grid_plot(labels: &Labels, axis: &Axis, groups: &[PlotGroup<'_>]) -> Opti
         // An experiment that every series of the group meets alike (it names none of the other
         // parameters, as the paper's data name only the drop height and the base) is one series,
         // not one per series and not labelled with parameters it does not have.
-        let alike = by_key.windows(2).all(|w| w[0].1 == w[1].1);
-        let experiments: Vec<(&str, Vec<plots::Point>)> = by_key
-            .iter()
-            .zip(&keys)
-            .filter(|((_, exp), _)| !exp.is_empty())
-            .map(|((_, exp), key)| (if alike { "" } else { key.as_str() }, exp.clone()))
-            .take(if alike { 1 } else { usize::MAX })
-            .collect();
-        for (key, (sim, _)) in keys.iter().zip(by_key) {
+        let (sims, exps): (Vec<_>, Vec<_>) = by_key.into_iter().unzip();
+        let experiments: Vec<(&str, Vec<plots::Point>)> = if exps.windows(2).all(|w| w[0] == w[1]) {
+            exps.into_iter().take(1).map(|exp| ("", exp)).collect()
+        } else {
+            keys.iter().map(String::as_str).zip(exps).collect()
+        };
+        for (key, sim) in keys.iter().zip(sims) {
             let label = match (group.label.as_str(), key.is_empty()) {
                 (l, true) => format!("{l}, mean ± SD"),
                 (l, false) => format!("{l}, {key}, mean ± SD"),
@@ -327,7 +325,7 @@ pub fn grid_plot(labels: &Labels, axis: &Axis, groups: &[PlotGroup<'_>]) -> Opti
                 series.push(Series::simulation(label, sim, colour));
             }
         }
-        for (key, exp) in experiments {
+        for (key, exp) in experiments.into_iter().filter(|(_, exp)| !exp.is_empty()) {
             let colour = EXPERIMENT_COLOURS[experiment_series.len() % EXPERIMENT_COLOURS.len()];
             let label = match (key.is_empty(), groups.len() == 1) {
                 (true, true) => "experiment, mean ± SD".to_string(),

@@ -98,10 +98,7 @@ pub fn default_out_dir(study_path: &Path, mode: Mode) -> PathBuf {
 }
 
 fn jobs_of(study: &Study, opts: &StudyOptions) -> usize {
-    opts.jobs
-        .or(study.jobs)
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1)
+    opts.jobs.or(study.jobs).unwrap_or_else(crate::cores).max(1)
 }
 
 fn out_of(study: &Study, opts: &StudyOptions, mode: Mode) -> PathBuf {

@@ -88,8 +88,7 @@ pub struct BatchOptions<'a> {
 /// Threads for each run when `jobs` runs at a time are asked for and `to_run` are to do: the
 /// cores shared among the runs that can run at once, at least one.
 pub fn threads_per_run(jobs: usize, to_run: usize) -> usize {
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    (cores / jobs.clamp(1, to_run.max(1))).max(1)
+    (crate::cores() / jobs.clamp(1, to_run.max(1))).max(1)
 }
 
 /// The number at `path` (dotted keys, `[i]` for array entries) in a JSON value.
