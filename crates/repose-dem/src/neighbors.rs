@@ -396,7 +396,9 @@ impl NeighborList {
                     let pi = s.position[i];
                     let ri = s.radius[i];
                     let bi = s.body[i];
-                    let (cx, cy, cz) = cell_index(pi);
+                    // The sphere's cell, as sorted above (not computed again from its position).
+                    let c = self.cell_of[i] as usize;
+                    let (cx, cy, cz) = (c % nx, (c / nx) % ny, c / (nx * ny));
                     js.clear();
                     // The three cells x − 1..=x + 1 of a row are consecutive in the grid, so a
                     // row is one slice of `sorted`. A candidate is kept without a branch (j > i,
