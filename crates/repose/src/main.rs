@@ -172,6 +172,20 @@ fn bad_input(path: &std::path::Path, errors: &repose_case::CaseErrors) -> ExitCo
     ExitCode::from(EXIT_BAD_INPUT)
 }
 
+/// SIGINT and SIGTERM stop a study's runs in flight with a checkpoint (a second ends at once).
+fn study_signals(args: &cli::StudyArgs) -> Option<std::sync::Arc<std::sync::atomic::AtomicUsize>> {
+    if args.dry_run || args.cancel {
+        return None;
+    }
+    match run::watch_signals() {
+        Ok(flag) => Some(flag),
+        Err(e) => {
+            eprintln!("warning: SIGINT and SIGTERM will not checkpoint the runs in flight: {e}");
+            None
+        }
+    }
+}
+
 /// `repose sweep` and `repose calibrate`.
 fn run_study(args: &cli::StudyArgs, mode: study::Mode) -> ExitCode {
     if mode == study::Mode::Calibrate && study::bayes::is_bayesian(&args.study) {
@@ -191,6 +205,7 @@ fn run_study(args: &cli::StudyArgs, mode: study::Mode) -> ExitCode {
             jobs: args.jobs,
             progress: !args.quiet,
             scheduler,
+            interrupt: study_signals(args),
         };
         return ExitCode::from(study::bayes::command(&args.study, &opts, args.dry_run));
     }
@@ -214,13 +229,20 @@ fn run_study(args: &cli::StudyArgs, mode: study::Mode) -> ExitCode {
         jobs: args.jobs,
         progress: !args.quiet,
         scheduler,
+        interrupt: study_signals(args),
     };
     let failed = |f: study::StudyFailure| match f {
         study::StudyFailure::BadInput(errors) => bad_study(&args.study, &errors),
-        study::StudyFailure::Other(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
-        }
+        study::StudyFailure::Other(e) => match e.downcast_ref::<study::runner::Interrupted>() {
+            Some(stop) => {
+                eprintln!("{}: {stop}", args.study.display());
+                ExitCode::from(stop.exit_code())
+            }
+            None => {
+                eprintln!("error: {e:#}");
+                ExitCode::FAILURE
+            }
+        },
     };
     if args.cancel {
         return match study::cancel(&s, &opts, mode) {

@@ -259,6 +259,115 @@ name = "e"
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// SIGTERM (as Slurm, systemd or `kill` send it) stops a sweep's run in flight with a checkpoint
+/// instead of losing it: the sweep exits 143 naming what it kept, the stopped run is neither a
+/// result nor a failure, and the same command resumes it to the bits of a sweep never stopped.
+#[test]
+fn sigterm_stops_a_sweep_with_a_checkpoint_and_the_same_command_resumes_it() {
+    let dir = temp("sigterm");
+    let study = study_file(
+        &dir,
+        r#"repeats = 2
+jobs = 1
+[study.set]
+"simulation.duration" = 12.0
+[[study.parameters]]
+path = "interactions[glass,steel].restitution"
+values = [0.5, 0.9]
+name = "e"
+"#,
+    );
+    let whole = dir.join("whole");
+    let o = study_command("sweep", &study, &whole, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+
+    let out = dir.join("out");
+    let runs_dir = out.join("runs");
+    let temporary = || -> Vec<PathBuf> {
+        std::fs::read_dir(&runs_dir)
+            .map(|d| {
+                d.filter_map(|e| e.ok())
+                    .filter(|e| e.file_name().to_string_lossy().starts_with(".tmp-"))
+                    .map(|e| e.path())
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    let child = Command::new(env!("CARGO_BIN_EXE_repose"))
+        .args([
+            "sweep",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // A run in flight: its temporary folder holds a summary of a running run.
+    let started = Instant::now();
+    while !temporary().iter().any(|t| t.join("summary.json").exists())
+        && started.elapsed() < Duration::from_secs(120)
+    {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let o = child.wait_with_output().unwrap();
+    let said = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(143), "{said}");
+    assert!(said.contains("interrupted (SIGTERM)"), "{said}");
+    let kept: Vec<PathBuf> = temporary()
+        .into_iter()
+        .filter(|t| repose::checkpoint::newest_valid(t).is_some())
+        .collect();
+    assert_eq!(
+        kept.len(),
+        1,
+        "one run in flight, with a checkpoint: {said}"
+    );
+    assert!(
+        said.contains("1 run(s) in flight stopped with a checkpoint"),
+        "{said}"
+    );
+    // The stopped run is not in runs.csv as a failure (nor at all).
+    let stopped = kept[0].file_name().unwrap().to_string_lossy()[5..].to_string();
+    if out.join("runs.csv").exists() {
+        let rows = read_csv(&out.join("runs.csv"));
+        assert!(rows.iter().all(|r| r["status"] == "ok"), "{rows:?}");
+        assert!(rows.iter().all(|r| r["run"] != stopped), "{rows:?}");
+    }
+
+    let o = study_command("sweep", &study, &out, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let resumed = json(&runs_dir.join(&stopped).join("summary.json"));
+    assert!(
+        resumed["resumed_at"]
+            .as_array()
+            .is_some_and(|a| a.len() == 1),
+        "the stopped run was run again from zero, not resumed: {resumed:#}"
+    );
+    let rows = read_csv(&out.join("runs.csv"));
+    let reference = read_csv(&whole.join("runs.csv"));
+    assert_eq!(rows.len(), 4);
+    assert_eq!(reference.len(), 4);
+    for r in &rows {
+        assert_eq!(r["status"], "ok", "{r:?}");
+        let ours = json(&runs_dir.join(&r["run"]).join("summary.json"));
+        let theirs = json(&whole.join("runs").join(&r["run"]).join("summary.json"));
+        assert_eq!(
+            ours["kinetic_energy"].as_f64().map(f64::to_bits),
+            theirs["kinetic_energy"].as_f64().map(f64::to_bits),
+            "{}",
+            r["run"]
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn dry_run_lists_the_runs_and_their_cost() {
     let dir = temp("dry");

@@ -607,6 +607,7 @@ fn run_points(
             label: &label,
             // `--scheduler slurm` sends each batch as one job array per target.
             scheduler: opts.scheduler.clone().unwrap_or_default(),
+            interrupt: opts.interrupt.clone(),
         };
         let results = run_batch(&t.base, &pts, &runs, &batch, &|_| {})?;
         for r in results {
@@ -1501,10 +1502,16 @@ pub fn command(path: &Path, opts: &StudyOptions, dry: bool) -> u8 {
     };
     let failed = |f: StudyFailure| match f {
         StudyFailure::BadInput(e) => bad(&e),
-        StudyFailure::Other(e) => {
-            eprintln!("error: {e:#}");
-            1
-        }
+        StudyFailure::Other(e) => match e.downcast_ref::<super::runner::Interrupted>() {
+            Some(stop) => {
+                eprintln!("{}: {stop}", path.display());
+                stop.exit_code()
+            }
+            None => {
+                eprintln!("error: {e:#}");
+                1
+            }
+        },
     };
     if dry {
         return match dry_run(&study, opts) {

@@ -79,6 +79,10 @@ pub struct StudyOptions {
     pub progress: bool,
     /// Where the runs run [default: the study file's `scheduler`, else on this machine].
     pub scheduler: Option<slurm::Scheduler>,
+    /// Set to a signal's number by SIGINT or SIGTERM ([`crate::run::watch_signals`]): the runs in
+    /// flight stop with a checkpoint, no new run starts, and the study ends with
+    /// [`runner::Interrupted`]; the same command continues from the checkpoints.
+    pub interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicUsize>>,
 }
 
 /// Which command.
@@ -572,6 +576,7 @@ fn batch_options<'a>(
         replace_stale: replace,
         label: &study.label,
         scheduler: scheduler_of(study, opts),
+        interrupt: opts.interrupt.clone(),
     }
 }
 

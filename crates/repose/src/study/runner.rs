@@ -13,8 +13,8 @@
 use std::fs;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
@@ -86,7 +86,66 @@ pub struct BatchOptions<'a> {
     pub label: &'a str,
     /// Where the runs run: on this machine (`jobs` at a time) or as Slurm job arrays.
     pub scheduler: super::slurm::Scheduler,
+    /// SIGINT/SIGTERM's flag (see [`super::StudyOptions::interrupt`]); runs on this machine only
+    /// (a Slurm array's runs are the scheduler's to stop).
+    pub interrupt: Option<Arc<AtomicUsize>>,
 }
+
+/// A batch stopped by SIGINT or SIGTERM: the runs that were in flight wrote a checkpoint into
+/// their temporary folders and are neither results nor failures; the next start of the same
+/// command resumes them (the same bits as runs never stopped) and runs the rest.
+#[derive(Debug)]
+pub struct Interrupted {
+    /// The signal's number.
+    pub signal: i32,
+    /// Runs stopped with a checkpoint.
+    pub in_flight: usize,
+    /// Slurm tasks left queued or running on the cluster (a Slurm study stops following them).
+    pub on_cluster: usize,
+    /// Runs finished (in this start and earlier) when it stopped.
+    pub finished: usize,
+    /// Runs of the batch.
+    pub of: usize,
+}
+
+impl Interrupted {
+    /// 128 + the signal's number, as a shell reports a process ended by it.
+    pub fn exit_code(&self) -> u8 {
+        u8::try_from(128 + self.signal).unwrap_or(1)
+    }
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let name = match self.signal {
+            2 => "SIGINT".to_string(),
+            15 => "SIGTERM".to_string(),
+            n => format!("signal {n}"),
+        };
+        write!(
+            f,
+            "interrupted ({name}) with {} of {} run(s) of this batch finished; ",
+            self.finished, self.of
+        )?;
+        if self.on_cluster > 0 {
+            write!(
+                f,
+                "{} Slurm task(s) go on running on the cluster; the same command follows them \
+                 again (--cancel cancels them)",
+                self.on_cluster
+            )
+        } else {
+            write!(
+                f,
+                "{} run(s) in flight stopped with a checkpoint; the same command continues from \
+                 there without repeating a finished run",
+                self.in_flight
+            )
+        }
+    }
+}
+
+impl std::error::Error for Interrupted {}
 
 /// Threads for each run when `jobs` runs at a time are asked for and `to_run` are to do: the
 /// cores shared among the runs that can run at once, at least one.
@@ -473,14 +532,28 @@ pub fn run_batch(
         ));
     };
     message(&bar);
+    let signal = || {
+        opts.interrupt
+            .as_ref()
+            .map_or(0, |f| f.load(Ordering::SeqCst))
+    };
+    let stopped = AtomicUsize::new(0);
     let worker = || {
         loop {
+            if signal() != 0 {
+                break;
+            }
             let k = next.fetch_add(1, Ordering::SeqCst);
             let Some(&i) = todo.get(k) else { break };
             running.fetch_add(1, Ordering::SeqCst);
             message(&bar);
             let result = run_one(base, &points[runs[i].point], &runs[i], opts, threads);
             running.fetch_sub(1, Ordering::SeqCst);
+            let Some(result) = result else {
+                // Stopped by the signal with a checkpoint: not a result, not a failure.
+                stopped.fetch_add(1, Ordering::SeqCst);
+                continue;
+            };
             if result.status != RunStatus::Ok {
                 failed.fetch_add(1, Ordering::SeqCst);
             }
@@ -516,6 +589,17 @@ pub fn run_batch(
     });
     bar.finish_and_clear();
     let results = results.into_inner().unwrap_or_else(|e| e.into_inner());
+    let sig = signal();
+    if sig != 0 {
+        return Err(Interrupted {
+            signal: i32::try_from(sig).unwrap_or(0),
+            in_flight: stopped.load(Ordering::SeqCst),
+            on_cluster: 0,
+            finished: results.iter().filter(|r| r.is_some()).count(),
+            of: runs.len(),
+        }
+        .into());
+    }
     Ok(results
         .into_iter()
         .zip(runs)
@@ -533,23 +617,26 @@ pub fn run_batch(
         .collect())
 }
 
-/// Runs one run into its temporary folder and renames it once complete.
+/// Runs one run into its temporary folder and renames it once complete; `None` when a signal
+/// stopped it (its checkpoint kept in the temporary folder for the next start).
 fn run_one(
     base: &BaseCase,
     point: &Point,
     run: &Run,
     opts: &BatchOptions<'_>,
     threads: usize,
-) -> RunResult {
+) -> Option<RunResult> {
     let started = Instant::now();
-    let fail = |detail: String| RunResult {
-        run: run.clone(),
-        status: RunStatus::Failed,
-        detail,
-        response: None,
-        wall_time: started.elapsed().as_secs_f64(),
-        version: crate::VERSION.to_string(),
-        reused: false,
+    let fail = |detail: String| {
+        Some(RunResult {
+            run: run.clone(),
+            status: RunStatus::Failed,
+            detail,
+            response: None,
+            wall_time: started.elapsed().as_secs_f64(),
+            version: crate::VERSION.to_string(),
+            reused: false,
+        })
     };
     let case = match base.build(point, run.seed, &run.id, opts.label, "run") {
         Ok((case, _)) => case,
@@ -570,6 +657,7 @@ fn run_one(
             progress: false,
             export_geometry: false,
             resume,
+            interrupt: opts.interrupt.clone(),
             ..RunOptions::default()
         };
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| execute(case, &run_opts)))
@@ -584,9 +672,8 @@ fn run_one(
         outcome = attempt(case, false);
     }
     let outcome = match outcome {
-        Ok(Ok(outcome)) if outcome.interrupted.is_some() => {
-            return fail("interrupted; its checkpoint is kept for the next start".into());
-        }
+        // Stopped by SIGINT/SIGTERM: its checkpoint stays in `tmp` for the next start.
+        Ok(Ok(outcome)) if outcome.interrupted.is_some() => return None,
         Ok(Ok(outcome)) => outcome,
         Ok(Err(e)) => return fail(format!("{e:#}")),
         Err(_) => return fail("the run panicked (a bug: please report it)".into()),
@@ -605,7 +692,7 @@ fn run_one(
             final_dir.display()
         ));
     }
-    result_of(run, &summary, opts.response, false)
+    Some(result_of(run, &summary, opts.response, false))
 }
 
 #[cfg(test)]

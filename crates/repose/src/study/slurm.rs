@@ -1164,6 +1164,23 @@ pub fn run_batch(
         if following.is_empty() && to_submit.is_empty() {
             break;
         }
+        // SIGINT/SIGTERM stops the following, not the jobs: they go on running on the cluster
+        // and the next start of the same command follows them again (`--cancel` cancels them).
+        let signal = opts
+            .interrupt
+            .as_ref()
+            .map_or(0, |f| f.load(std::sync::atomic::Ordering::SeqCst));
+        if signal != 0 {
+            bar.finish_and_clear();
+            return Err(super::runner::Interrupted {
+                signal: i32::try_from(signal).unwrap_or(0),
+                in_flight: 0,
+                on_cluster: following.len(),
+                finished: results.iter().filter(|r| r.is_some()).count(),
+                of: runs.len(),
+            }
+            .into());
+        }
         if to_submit.is_empty() {
             std::thread::sleep(Duration::from_secs_f64(slurm.poll_interval.max(0.1)));
         }
