@@ -143,6 +143,14 @@ fn runs_without_a_response_are_recorded_and_the_calibration_goes_on() {
         "-q",
     ]);
     assert!(o.status.success(), "{}", text(&o));
+    // The user is told how many runs gave no value, and why the first did.
+    let said = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        said.contains("target 'bounce': ")
+            && said.contains("run(s) gave no value")
+            && said.contains("no number at measurements.high_apex"),
+        "{said}"
+    );
     let p = json(&out.join("posterior.json"));
     let failed = p["runs"]["no_response"].as_u64().unwrap();
     assert!(failed >= 1, "{p:#}");

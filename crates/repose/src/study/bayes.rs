@@ -1544,6 +1544,28 @@ pub fn command(path: &Path, opts: &StudyOptions, dry: bool) -> u8 {
             for w in &o.words {
                 println!("{w}");
             }
+            // Failed runs make their parameters unlikely: say why they failed, so that a test set
+            // up too small (not the material) is seen and mended.
+            for (k, t) in study.targets.iter().enumerate() {
+                let failed: Vec<&BayesRun> = o
+                    .runs
+                    .iter()
+                    .filter(|r| r.target == k && r.result.status != RunStatus::Ok)
+                    .collect();
+                if let Some(first) = failed.first() {
+                    println!(
+                        "target '{}': {} of {} run(s) gave no value, which the posterior reads as \
+                         parameters the material does not have; the first: {} ({}). If the test \
+                         itself is too small or too short for them, mend the target's set and run \
+                         again",
+                        t.name,
+                        failed.len(),
+                        o.runs.iter().filter(|r| r.target == k).count(),
+                        first.result.detail,
+                        first.result.run.id
+                    );
+                }
+            }
             for ((t, p), c) in study
                 .targets
                 .iter()

@@ -362,7 +362,13 @@ pub(crate) fn result_of(
         RunStatus::NoResponse
     };
     let detail = if status == RunStatus::NoResponse && value.is_none() {
-        format!("{status_text}; summary.json has no number at {response}")
+        // The experiment's own reason, when it gives one (a pile too flat to measure, a
+        // container the pour left short of the rim): a user must tell a test set up too small
+        // from a property of the material.
+        match summary["experiment"]["measurement_error"].as_str() {
+            Some(why) => format!("{status_text}; summary.json has no number at {response}: {why}"),
+            None => format!("{status_text}; summary.json has no number at {response}"),
+        }
     } else {
         status_text
     };
@@ -761,6 +767,17 @@ mod tests {
         assert_eq!(
             result_of(&run, &unstable, "kinetic_energy", false).status,
             RunStatus::Unstable
+        );
+        // The experiment's reason for giving no value reaches the run's detail.
+        let short = serde_json::json!({"status": "completed", "bulk_density": null, "experiment": {
+            "bulk_density": null,
+            "measurement_error": "the bed does not reach the rim: pour more particles (count)"}});
+        let r = result_of(&run, &short, "bulk_density", false);
+        assert_eq!(r.status, RunStatus::NoResponse);
+        assert!(
+            r.detail.ends_with("no number at bulk_density: the bed does not reach the rim: pour more particles (count)"),
+            "{}",
+            r.detail
         );
     }
 }
