@@ -227,6 +227,80 @@ fn shocks_run_as_falls_and_impacts() {
     );
 }
 
+/// A pour too small for the container (700 spheres where about 800 fill it): ISO 17828 pours until
+/// a cone stands over the rim, so the test tops the bed up (a fifth of `count`, 140, each time,
+/// until at rest) while it is short of the rim, and then measures it; the bulk density is that
+/// of the full pour of the example within 3 % (the same packing struck off at the same rim; one
+/// fill's scatter is about 1 %). With `top_ups = 0` the same pour gives no value and says why.
+#[test]
+fn a_bed_short_of_the_rim_is_topped_up_until_it_reaches_it() {
+    let dir = support::temp("top-up");
+    let base = std::fs::read_to_string(example("bulk-density-spheres.toml")).unwrap();
+    let short = support::replaced(&base, "count = 1300\n", "count = 700\n");
+    let never = support::replaced(
+        &short,
+        "fill_time_limit = \"2 s\"\n",
+        "fill_time_limit = \"2 s\"\ntop_ups = 0\n",
+    );
+    let mut summaries = Vec::new();
+    for (name, text) in [("short", &short), ("never", &never)] {
+        let case = dir.join(format!("{name}.toml"));
+        std::fs::write(&case, text).unwrap();
+        summaries.push(run(case.to_str().unwrap(), name));
+    }
+    let (s, _, printed) = &summaries[0];
+    let e = &s["experiment"];
+    let p = phases(e);
+    let n = e["top_ups"].as_u64().unwrap();
+    assert!((1..=3).contains(&n), "{p:?}");
+    assert_eq!(p.len(), 1 + n as usize, "{p:?}");
+    assert!(
+        p[1..]
+            .iter()
+            .all(|(name, end)| name == "top-up" && end == "at rest"),
+        "{p:?}"
+    );
+    assert_eq!(e["top_up_count"], 140);
+    assert_eq!(e["particles"]["inserted"].as_u64(), Some(700 + 140 * n));
+    assert!(
+        printed.contains(&format!(
+            "the bed was short of the rim: {n} top-up(s) of 140 particles"
+        )),
+        "{printed}"
+    );
+    let topped = s["bulk_density"]
+        .as_f64()
+        .expect("a bulk density after the top-ups");
+    let (full, _, _) = run(&example("bulk-density-spheres.toml"), "full");
+    let full = full["bulk_density"].as_f64().unwrap();
+    assert!(
+        (topped / full - 1.0).abs() < 0.03,
+        "topped up {topped} against {full}"
+    );
+    let (never, _, _) = &summaries[1];
+    assert!(never["bulk_density"].is_null(), "{never:#}");
+    let why = never["experiment"]["measurement_error"].as_str().unwrap();
+    assert!(why.contains("does not reach the rim"), "{why}");
+    assert_eq!(phases(&never["experiment"]).len(), 1);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Stopped in each phase, the pour and its top-ups, and resumed: the same bits (each top-up's
+/// schedule is given to the pour's factory again on resume).
+#[test]
+fn a_topped_up_bulk_density_test_resumes_bit_for_bit() {
+    let dir = support::temp("top-up-ckpt");
+    let text = support::replaced(
+        &std::fs::read_to_string(example("bulk-density-spheres.toml")).unwrap(),
+        "count = 1300\n",
+        "count = 700\n",
+    );
+    let case = dir.join("short.toml");
+    std::fs::write(&case, text).unwrap();
+    support::assert_resumes_bit_for_bit(&case, &dir, "0.05 s", &["container.svg", "container.png"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// `repose check` prints each apparatus.
 #[test]
 fn check_prints_the_apparatus() {

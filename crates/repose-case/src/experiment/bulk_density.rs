@@ -89,6 +89,11 @@ pub struct BulkDensitySpec {
     /// `count` (default a fifth of `count` with shocks; only with shocks) [-].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refill_count: Option<u64>,
+    /// Top-ups when the bed is short of the rim after the last pour, 0 to 20 (default 3): each
+    /// pours `refill_count` more (a fifth of `count` without a refill) from the same place and
+    /// lets it come to rest, as the standard pours until a cone stands over the rim [-].
+    #[serde(default = "default_top_ups")]
+    pub top_ups: u32,
     /// When the particles count as at rest (after the pour, after each shock).
     #[serde(default)]
     pub rest: RestSpec,
@@ -154,6 +159,10 @@ pub struct BulkDensity {
     pub shock_height: f64,
     /// Particles poured after the shocks (0: no refill) [-].
     pub refill_count: usize,
+    /// Top-ups at most while the bed is short of the rim [-].
+    pub top_ups: u32,
+    /// Particles poured by each top-up [-].
+    pub top_up_count: usize,
     /// When the particles count as at rest.
     pub rest: RestCriterion,
     /// Longest pour [s].
@@ -185,6 +194,16 @@ impl BulkDensity {
         }
     }
 }
+
+fn default_top_ups() -> u32 {
+    DEFAULT_TOP_UPS
+}
+
+/// Top-ups at most by default.
+pub const DEFAULT_TOP_UPS: u32 = 3;
+
+/// Top-ups at most that a case may ask for.
+pub const MAX_TOP_UPS: u32 = 20;
 
 /// The particles poured after the shocks: `refill_count`, by default a fifth of `count` (rounded
 /// up) when there are shocks; none without shocks.
@@ -258,6 +277,12 @@ pub(crate) fn expand_bulk_density(
         shocks: spec.shocks,
         shock_height: spec.shock_height.si(),
         refill_count: usize::try_from(refill_count(spec)).unwrap_or(usize::MAX),
+        top_ups: spec.top_ups,
+        top_up_count: usize::try_from(match refill_count(spec) {
+            0 => spec.count.div_ceil(5),
+            n => n,
+        })
+        .unwrap_or(usize::MAX),
         rest: RestCriterion::of(&spec.rest),
         fill_time_limit: spec.fill_time_limit.si(),
         settle_time_limit: spec.settle_time_limit.si(),
@@ -320,6 +345,15 @@ pub(crate) fn check_bulk_density(f: &BulkDensitySpec, p: &Partial, out: &mut Pro
             Some("ISO 17828 refills the container to full; a fifth of count is the default"),
         );
     }
+    out.range(
+        f.top_ups <= MAX_TOP_UPS,
+        k("top_ups"),
+        f64::from(f.top_ups),
+        "an integer from 0 to 20",
+        Some(
+            "each top-up pours a fifth of count more (refill_count with shocks); 3 is the default",
+        ),
+    );
     check_duration(
         key,
         spec_time_limit(f),

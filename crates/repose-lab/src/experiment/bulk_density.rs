@@ -3,8 +3,10 @@
 //! (`crate::bulk::Shock`: in the container's frame, weightless for the fall, then every body
 //! moving at the impact speed towards the floor) and wait until the bed is at rest again; after
 //! the shocks refill the container to full (the pour's factory tops up `refill_count` more from
-//! the same place) until at rest; then strike the bed off level with the rim and weigh what stays
-//! (`crate::bulk::struck_off`).
+//! the same place) until at rest; while the bed is short of the rim, top it up (`top_ups` at most,
+//! each `top_up_count` more, until at rest: the standard pours until a cone stands over the rim,
+//! and a free-flowing material rolls off a heap that a fixed count would leave low); then strike
+//! the bed off level with the rim and weigh what stays (`crate::bulk::struck_off`).
 
 use std::path::Path;
 
@@ -20,11 +22,12 @@ use super::heap::phases_json;
 use super::phases::{
     Phase, PhaseEnd, PhaseObserver, PhaseRecord, Progress, at_rest, check_steps, step_phase,
 };
-use crate::bulk::{Container, Shock, StruckOff, struck_off};
+use crate::bulk::{Container, Shock, StruckOff, StruckOffError, struck_off};
 use crate::plots::{Curve, LegendPosition, Level, PlotSpec, Point, Series, palette, write_plot};
 
-/// The names of the phases: the pour, then a fall and a settle per shock, then the refill.
-pub const PHASES: [&str; 4] = ["pour", "shock", "settle", "refill"];
+/// The names of the phases: the pour, then a fall and a settle per shock, then the refill, then
+/// the top-ups the bed needed to reach the rim.
+pub const PHASES: [&str; 5] = ["pour", "shock", "settle", "refill", "top-up"];
 
 /// How the test ended.
 #[derive(Clone, Debug, PartialEq)]
@@ -62,14 +65,28 @@ pub struct BulkOutcome {
 }
 
 /// The phase at index `k` of the records: the pour, then (shock, settle) per shock, then the
-/// refill (after `shocks` shocks).
-fn phase_name(k: usize, shocks: usize) -> &'static str {
+/// refill (after `shocks` shocks, when there is one), then the top-ups.
+fn phase_name(k: usize, shocks: usize, refill: bool) -> &'static str {
+    let fixed = fixed_phases(shocks, refill);
     match k {
         0 => PHASES[0],
+        k if k >= fixed => PHASES[4],
         k if k == 1 + 2 * shocks => PHASES[3],
         k if k % 2 == 1 => PHASES[1],
         _ => PHASES[2],
     }
+}
+
+/// The phases every run has: the pour, a fall and a settle per shock, the refill if any.
+fn fixed_phases(shocks: usize, refill: bool) -> usize {
+    1 + 2 * shocks + usize::from(refill)
+}
+
+/// The column of the strike-off's surface test: six largest radii, at least an eighth of the
+/// container's radius [m].
+fn column(b: &BulkDensity, sim: &Simulation) -> f64 {
+    let largest = sim.world.spheres.radius.iter().copied().fold(0.0, f64::max);
+    (6.0 * largest).max(b.container_radius / 8.0)
 }
 
 /// Runs the phases on `sim` from `progress` up to the run's `duration` [s]; `None` when the
@@ -91,29 +108,46 @@ pub fn run_from<E>(
     let fall = shock.fall_time(gravity.length());
     let rest = b.rest;
     let shocks = b.shocks as usize;
-    let phases = 1 + 2 * shocks + usize::from(b.refill_count > 0);
+    let fixed = fixed_phases(shocks, b.refill_count > 0);
     loop {
         let k = progress.records.len();
-        if k >= phases {
-            return Ok(Some(finish(progress)));
+        if k >= fixed && progress.current.is_none() {
+            // Between phases after the fixed ones: top up while the bed, at rest, is short of
+            // the rim (the same test the strike-off makes).
+            let at_rest = progress
+                .records
+                .last()
+                .is_none_or(|r| r.ended_by == PhaseEnd::AtRest);
+            let short = matches!(
+                struck_off(&sim.world, container(b), column(b, sim)),
+                Err(StruckOffError::Underfilled { .. })
+            );
+            if !(short && at_rest && k - fixed < b.top_ups as usize) {
+                return Ok(Some(finish(progress)));
+            }
         }
-        let name = phase_name(k, shocks);
+        let name = phase_name(k, shocks, b.refill_count > 0);
         let start = progress.current.map_or(sim.world.time, |c| c.start);
         if name == "shock" {
             // Weightless in the falling container's frame (also when a resumed run starts
             // within the fall).
             sim.world.gravity = DVec3::ZERO;
         }
-        if name == "refill" {
-            // The pour's factory makes refill_count more, the first due at the refill's start
-            // (again, with the same arguments, when a resumed run starts within the refill).
-            let rescheduled = sim.factories.get_mut(b.factory).map(|f| {
-                f.reschedule(
-                    b.count + b.refill_count,
-                    b.rate,
-                    start - b.count as f64 / b.rate,
-                )
-            });
+        if name == "refill" || name == "top-up" {
+            // The pour's factory makes refill_count (or top_up_count) more, the first due at the
+            // phase's start (again, with the same arguments, when a resumed run starts within
+            // the phase).
+            let (before, more) = match name {
+                "refill" => (b.count, b.refill_count),
+                _ => (
+                    b.count + b.refill_count + (k - fixed) * b.top_up_count,
+                    b.top_up_count,
+                ),
+            };
+            let rescheduled = sim
+                .factories
+                .get_mut(b.factory)
+                .map(|f| f.reschedule(before + more, b.rate, start - before as f64 / b.rate));
             let failed = match rescheduled {
                 Some(Ok(())) => None,
                 Some(Err(e)) => Some(e.to_string()),
@@ -122,7 +156,7 @@ pub fn run_from<E>(
             if let Some(why) = failed {
                 return Ok(Some(BulkOutcome {
                     phases: progress.records.clone(),
-                    status: BulkStatus::Failed(format!("the refill: {why}")),
+                    status: BulkStatus::Failed(format!("the {name}: {why}")),
                 }));
             }
         }
@@ -133,7 +167,7 @@ pub fn run_from<E>(
         let landed =
             |sim: &Simulation| (sim.world.time - start >= fall).then_some(PhaseEnd::Impact);
         let step = match name {
-            "pour" | "refill" => Phase {
+            "pour" | "refill" | "top-up" => Phase {
                 name,
                 check_steps: check_steps(sim, rest.check_every),
                 limit: b.fill_time_limit,
@@ -210,12 +244,15 @@ pub(crate) fn report(
     out_dir: &Path,
     case_name: &str,
 ) -> Result<Report, String> {
-    let largest = sim.world.spheres.radius.iter().copied().fold(0.0, f64::max);
-    let column = (6.0 * largest).max(b.container_radius / 8.0);
     let measured = match &outcome.status {
         BulkStatus::Unstable(_) | BulkStatus::Failed(_) => Err(outcome.status.describe()),
-        _ => struck_off(&sim.world, container(b), column).map_err(|e| e.to_string()),
+        _ => struck_off(&sim.world, container(b), column(b, sim)).map_err(|e| e.to_string()),
     };
+    let top_ups = outcome
+        .phases
+        .iter()
+        .filter(|r| r.name == PHASES[4])
+        .count();
     let pictures = picture(b, sim, measured.as_ref().ok(), out_dir, case_name)?;
     let inserted: usize = sim.factories.iter().map(|f| f.report().inserted).sum();
     let overflow: usize = sim.sinks.iter().map(|s| s.report().deleted).sum();
@@ -229,6 +266,8 @@ pub(crate) fn report(
         "shocks": b.shocks,
         "shock_height": b.shock_height,
         "refill_count": b.refill_count,
+        "top_ups": top_ups,
+        "top_up_count": b.top_up_count,
         "phases": phases_json(&outcome.phases),
         "particles": { "inserted": inserted, "overflowed_and_deleted": overflow },
         "strike_off": "bodies whose centre is above the rim are removed",
@@ -366,6 +405,14 @@ pub(crate) fn describe(b: &BulkDensity, walls: &[Wall], duration: f64) -> Vec<St
         } else {
             "    refill: none".to_string()
         },
+        if b.top_ups > 0 {
+            format!(
+                "    top-ups: while the bed at rest is short of the rim, {} more particles from the same place, until at rest, at most {} time(s)",
+                b.top_up_count, b.top_ups
+            )
+        } else {
+            "    top-ups: none (a bed short of the rim gives no value)".to_string()
+        },
         "    strike-off: the bodies whose centre is above the rim are removed; bulk density = mass inside / container volume".to_string(),
         format!(
             "    sink: bodies below z = {}; at rest: kinetic energy < {:e} J/kg and speed < {} m/s, checked every {} s",
@@ -394,7 +441,8 @@ pub(crate) fn outline() -> super::outline::Outline {
     let v = json!({
         "kind": text(), "status": text(), "container_diameter": n, "container_height": n,
         "container_volume": n, "pour_height": n, "shocks": n, "shock_height": n,
-        "refill_count": n, "phases": super::heap::phases_outline(),
+        "refill_count": n, "top_ups": n, "top_up_count": n,
+        "phases": super::heap::phases_outline(),
         "particles": { "inserted": n, "overflowed_and_deleted": n },
         "strike_off": text(),
         "bulk_density": n, "solid_fraction": n, "mass_inside": n, "count_inside": n,
@@ -422,6 +470,12 @@ pub(crate) fn result_lines(e: &Value, out_dir: &Path) -> Vec<String> {
             e["refill_count"]
         ),
     ];
+    if let Some(n) = e["top_ups"].as_u64().filter(|&n| n > 0) {
+        lines.push(format!(
+            "  the bed was short of the rim: {n} top-up(s) of {} particles",
+            e["top_up_count"]
+        ));
+    }
     lines.extend(words::phase_lines(e));
     match e["bulk_density"].as_f64() {
         Some(rho) => {
