@@ -349,10 +349,11 @@ pub(crate) fn check_bulk_density(f: &BulkDensitySpec, p: &Partial, out: &mut Pro
         f.top_ups <= MAX_TOP_UPS,
         k("top_ups"),
         f64::from(f.top_ups),
-        "an integer from 0 to 20",
-        Some(
-            "each top-up pours a fifth of count more (refill_count with shocks); 3 is the default",
-        ),
+        &format!("an integer from 0 to {MAX_TOP_UPS}"),
+        Some(&format!(
+            "each top-up pours a fifth of count more (refill_count with shocks); \
+             {DEFAULT_TOP_UPS} is the default"
+        )),
     );
     check_duration(
         key,

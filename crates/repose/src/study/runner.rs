@@ -91,6 +91,17 @@ pub struct BatchOptions<'a> {
     pub interrupt: Option<Arc<AtomicUsize>>,
 }
 
+impl BatchOptions<'_> {
+    /// The number of the signal that asked the batch to stop, if one did.
+    pub fn signal(&self) -> Option<i32> {
+        let n = self
+            .interrupt
+            .as_ref()
+            .map_or(0, |f| f.load(Ordering::SeqCst));
+        (n != 0).then(|| i32::try_from(n).unwrap_or(0))
+    }
+}
+
 /// A batch stopped by SIGINT or SIGTERM: the runs that were in flight wrote a checkpoint into
 /// their temporary folders and are neither results nor failures; the next start of the same
 /// command resumes them (the same bits as runs never stopped) and runs the rest.
@@ -538,15 +549,10 @@ pub fn run_batch(
         ));
     };
     message(&bar);
-    let signal = || {
-        opts.interrupt
-            .as_ref()
-            .map_or(0, |f| f.load(Ordering::SeqCst))
-    };
     let stopped = AtomicUsize::new(0);
     let worker = || {
         loop {
-            if signal() != 0 {
+            if opts.signal().is_some() {
                 break;
             }
             let k = next.fetch_add(1, Ordering::SeqCst);
@@ -595,10 +601,9 @@ pub fn run_batch(
     });
     bar.finish_and_clear();
     let results = results.into_inner().unwrap_or_else(|e| e.into_inner());
-    let sig = signal();
-    if sig != 0 {
+    if let Some(signal) = opts.signal() {
         return Err(Interrupted {
-            signal: i32::try_from(sig).unwrap_or(0),
+            signal,
             in_flight: stopped.load(Ordering::SeqCst),
             on_cluster: 0,
             finished: results.iter().filter(|r| r.is_some()).count(),

@@ -1166,14 +1166,10 @@ pub fn run_batch(
         }
         // SIGINT/SIGTERM stops the following, not the jobs: they go on running on the cluster
         // and the next start of the same command follows them again (`--cancel` cancels them).
-        let signal = opts
-            .interrupt
-            .as_ref()
-            .map_or(0, |f| f.load(std::sync::atomic::Ordering::SeqCst));
-        if signal != 0 {
+        if let Some(signal) = opts.signal() {
             bar.finish_and_clear();
             return Err(super::runner::Interrupted {
-                signal: i32::try_from(signal).unwrap_or(0),
+                signal,
                 in_flight: 0,
                 on_cluster: following.len(),
                 finished: results.iter().filter(|r| r.is_some()).count(),
