@@ -7,6 +7,7 @@ sphere at every size, so sphere-steps per second should not depend on the size.
 
     cases/bench/lattice.py OUT_DIR SIZE [SIZE ...]     # writes OUT_DIR/lattice-SIZE.{toml,csv}
     cases/bench/lattice.py --run OUT_DIR 10000 160000  # ... and runs each with target/release/repose
+    REPOSE=/other/build/repose cases/bench/lattice.py --run OUT_DIR 10000   # another build
 
 SIZE is rounded up to a square of columns times 25 layers (10000 = 20 x 20 x 25; 160000 = 80 x 80
 x 25; 500000 -> 142 x 142 x 25 = 504100). The spheres are in the memory order of a row-by-row scan
@@ -117,7 +118,8 @@ def main(argv):
         sys.exit(__doc__)
     out = argv[0]
     os.makedirs(out, exist_ok=True)
-    repose = os.path.join(os.path.dirname(os.path.abspath(__file__)), "../../target/release/repose")
+    repose = os.environ.get("REPOSE") or os.path.join(
+        os.path.dirname(os.path.abspath(__file__)), "../../target/release/repose")
     for size in map(int, argv[1:]):
         n, case = write(out, size)
         if not run:

@@ -367,16 +367,17 @@ impl Simulation {
     fn integrate_first_half(&mut self, dt: f64) {
         let b = &mut self.world.bodies;
         let half = 0.5 * dt;
+        let chunk = task_len(b.len(), INTEGRATION_CHUNK).next_multiple_of(ROTATION_LANES);
         (
-            b.position.par_chunks_mut(INTEGRATION_CHUNK),
-            b.velocity.par_chunks_mut(INTEGRATION_CHUNK),
-            b.orientation.par_chunks_mut(INTEGRATION_CHUNK),
-            b.angular_momentum.par_chunks_mut(INTEGRATION_CHUNK),
-            b.omega.par_chunks_mut(INTEGRATION_CHUNK),
-            b.force.par_chunks(INTEGRATION_CHUNK),
-            b.torque.par_chunks(INTEGRATION_CHUNK),
-            b.inverse_mass.par_chunks(INTEGRATION_CHUNK),
-            b.inverse_inertia.par_chunks(INTEGRATION_CHUNK),
+            b.position.par_chunks_mut(chunk),
+            b.velocity.par_chunks_mut(chunk),
+            b.orientation.par_chunks_mut(chunk),
+            b.angular_momentum.par_chunks_mut(chunk),
+            b.omega.par_chunks_mut(chunk),
+            b.force.par_chunks(chunk),
+            b.torque.par_chunks(chunk),
+            b.inverse_mass.par_chunks(chunk),
+            b.inverse_inertia.par_chunks(chunk),
         )
             .into_par_iter()
             .for_each(|(x, v, q, l, w, f, t, inv_m, inv_i)| {
@@ -417,6 +418,7 @@ impl Simulation {
     /// Full-step velocities: `v += F/m·dt/2`, `L += τ·dt/2`, ω from L.
     fn integrate_second_half(&mut self, dt: f64) {
         let b = &mut self.world.bodies;
+        let per_task = task_len(b.len(), INTEGRATION_CHUNK);
         let half = 0.5 * dt;
         (
             b.velocity.par_iter_mut(),
@@ -429,7 +431,7 @@ impl Simulation {
             b.inverse_inertia.par_iter(),
         )
             .into_par_iter()
-            .with_min_len(1024)
+            .with_min_len(per_task)
             .for_each(|(v, l, w, q, f, t, inv_m, inv_i)| {
                 *v += *f * (*inv_m * half);
                 *l += *t * half;
@@ -495,7 +497,9 @@ impl Simulation {
             s.body.par_iter(),
         )
             .into_par_iter()
-            .with_min_len(2048)
+            // Two tasks for the 3,333 spheres of funnel-700 on two threads measured no faster
+            // than one (docs/performance.md): a task stays at least this long.
+            .with_min_len(SPHERE_TASK)
             // The spheres of a body are consecutive: its ω̂ (a square root and a division) is
             // found once and reused for the rest of them.
             .for_each_init(
@@ -712,6 +716,7 @@ impl Simulation {
         let g = self.world.gravity;
         let s = &self.world.spheres;
         let b = &mut self.world.bodies;
+        let per_task = task_len(b.len(), INTEGRATION_CHUNK);
         let sphere_load = |i: usize| -> (DVec3, DVec3) {
             let mut load = nl.loads[i];
             let (a, e) = (
@@ -736,7 +741,7 @@ impl Simulation {
             b.mass.par_iter(),
         )
             .into_par_iter()
-            .with_min_len(1024)
+            .with_min_len(per_task)
             .for_each(|(f, t, first, count, m)| {
                 let (a, e) = (*first as usize, (*first + *count) as usize);
                 let mut force = *m * g;
@@ -803,8 +808,24 @@ pub fn estimated_memory_bytes(spheres: usize, bodies: usize) -> usize {
 /// Bodies rotated together by [`integrate::rotate_anisotropic`].
 const ROTATION_LANES: usize = 4;
 
-/// Bodies per task of the first half step.
+/// Bodies per task of the half steps and of the per-body sums, at most.
 const INTEGRATION_CHUNK: usize = 1024;
+
+/// Spheres per task of the sphere update, at least.
+const SPHERE_TASK: usize = 2048;
+
+/// Items per task, at least: below this a task costs more to hand to a thread (a few
+/// microseconds) than its work takes.
+const MIN_TASK: usize = 128;
+
+/// Items per task of a loop over `n` independent items: one task per thread where the loop is
+/// short (a run of 700 pellets would otherwise leave the second thread idle in every per-body
+/// stage), `most` where it is long, never below [`MIN_TASK`]. Each item's arithmetic is the same
+/// in any task, so the size changes no result.
+fn task_len(n: usize, most: usize) -> usize {
+    n.div_ceil(rayon::current_num_threads().max(1))
+        .clamp(MIN_TASK, most)
+}
 
 /// Whether the principal moments are equal (a sphere), so that ω = L/I in any frame.
 #[inline]

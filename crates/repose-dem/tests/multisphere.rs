@@ -207,3 +207,58 @@ fn pellet_dropped_flat_rebounds_with_restitution() {
         );
     }
 }
+
+/// 600 four-sphere pellets on a plate, thrown with random velocities and spins into each other,
+/// for 600 steps on `threads` threads; returns (position, orientation, angular momentum) per
+/// body in id order.
+fn pellet_heap(threads: usize) -> Vec<(DVec3, DQuat, DVec3)> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let g = DVec3::new(0.0, 0.0, -9.81);
+        let mut w = pellet_world(four_sphere_pellet(), 0.5, 0.3, g, ContactMass::Body);
+        let mut rng = Lcg(7);
+        // 10 × 10 × 6 sites 17 mm apart (a pellet is 15.5 mm long): no overlap at the start.
+        for k in 0..600 {
+            let (x, y, z) = ((k % 10) as f64, ((k / 10) % 10) as f64, (k / 100) as f64);
+            let at = DVec3::new(x * 17e-3, y * 17e-3, 9e-3 + z * 17e-3);
+            let mut r = || 2.0 * rng.next() - 1.0;
+            let v = DVec3::new(r(), r(), r()) * 0.5;
+            let omega = DVec3::new(r(), r(), r()) * 50.0;
+            let q = DQuat::from_axis_angle(DVec3::new(r(), r(), r()).normalize(), 3.0 * r());
+            add_body(&mut w, at, v, omega, q);
+        }
+        add_wall(&mut w, "plate", plane_geometry(DVec3::ZERO, DVec3::Z));
+        let mut sim = simulation(w, 1e-5, 3e-4);
+        for _ in 0..600 {
+            sim.step().unwrap();
+        }
+        let b = &sim.world.bodies;
+        let mut out: Vec<_> = (0..b.len())
+            .map(|k| {
+                (
+                    b.id[k],
+                    (b.position[k], b.orientation[k], b.angular_momentum[k]),
+                )
+            })
+            .collect();
+        out.sort_by_key(|e| e.0);
+        out.into_iter().map(|e| e.1).collect()
+    })
+}
+
+/// The per-body stages (the rotations four pellets at a time, the per-body sums) run in one
+/// task per thread for a run this small (crate::stepper's task size): 600 pellets on 1, 2 and
+/// 3 threads give the same bits (STYLE.md: the thread count changes no result).
+#[test]
+fn a_pellet_heap_gives_the_same_bits_on_any_thread_count() {
+    let one = pellet_heap(1);
+    for threads in [2, 3] {
+        assert!(
+            one == pellet_heap(threads),
+            "results differ between 1 and {threads} threads"
+        );
+    }
+}
