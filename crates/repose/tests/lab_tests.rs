@@ -289,16 +289,7 @@ fn a_bed_short_of_the_rim_is_topped_up_until_it_reaches_it() {
 /// schedule is given to the pour's factory again on resume).
 #[test]
 fn a_topped_up_bulk_density_test_resumes_bit_for_bit() {
-    let dir = support::temp("top-up-ckpt");
-    let text = support::replaced(
-        &std::fs::read_to_string(example("bulk-density-spheres.toml")).unwrap(),
-        "count = 1300\n",
-        "count = 700\n",
-    );
-    let case = dir.join("short.toml");
-    std::fs::write(&case, text).unwrap();
-    support::assert_resumes_bit_for_bit(&case, &dir, "0.05 s", &["container.svg", "container.png"]);
-    let _ = std::fs::remove_dir_all(&dir);
+    bulk_density_with_resumes_bit_for_bit("top-up-ckpt", "count = 1300\n", "count = 700\n");
 }
 
 /// `repose check` prints each apparatus.
@@ -341,14 +332,20 @@ fn a_hopper_stopped_in_each_phase_resumes_bit_for_bit() {
 /// new schedule again, and its random stream goes on from the checkpoint.
 #[test]
 fn a_bulk_density_test_stopped_in_each_phase_resumes_bit_for_bit() {
-    let dir = support::temp("bulk-ckpt");
-    let text = support::replaced(
-        &std::fs::read_to_string(example("bulk-density-spheres.toml")).unwrap(),
+    bulk_density_with_resumes_bit_for_bit(
+        "bulk-ckpt",
         "fill_time_limit = \"2 s\"\n",
         "fill_time_limit = \"2 s\"\nshocks = 1\n",
     );
-    let case = dir.join("shaken.toml");
-    std::fs::write(&case, text).unwrap();
+}
+
+/// The bulk-density example with `from` replaced by `to`, stopped in each of its phases and
+/// resumed: the same bits as the run never stopped (`support::assert_resumes_bit_for_bit`).
+fn bulk_density_with_resumes_bit_for_bit(tag: &str, from: &str, to: &str) {
+    let dir = support::temp(tag);
+    let base = std::fs::read_to_string(example("bulk-density-spheres.toml")).unwrap();
+    let case = dir.join("case.toml");
+    std::fs::write(&case, support::replaced(&base, from, to)).unwrap();
     support::assert_resumes_bit_for_bit(&case, &dir, "0.05 s", &["container.svg", "container.png"]);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -211,7 +211,20 @@ pub fn refill_count(spec: &BulkDensitySpec) -> u64 {
     match (spec.shocks, spec.refill_count) {
         (0, _) => 0,
         (_, Some(n)) => n,
-        (_, None) => spec.count.div_ceil(5),
+        (_, None) => a_fifth_of_count(spec),
+    }
+}
+
+/// A fifth of `count`, rounded up: the refill's and the top-ups' default, as ISO 17828 refills.
+fn a_fifth_of_count(spec: &BulkDensitySpec) -> u64 {
+    spec.count.div_ceil(5)
+}
+
+/// The particles each top-up pours: the refill's, or without a refill a fifth of `count`.
+pub fn top_up_count(spec: &BulkDensitySpec) -> u64 {
+    match refill_count(spec) {
+        0 => a_fifth_of_count(spec),
+        n => n,
     }
 }
 
@@ -278,11 +291,7 @@ pub(crate) fn expand_bulk_density(
         shock_height: spec.shock_height.si(),
         refill_count: usize::try_from(refill_count(spec)).unwrap_or(usize::MAX),
         top_ups: spec.top_ups,
-        top_up_count: usize::try_from(match refill_count(spec) {
-            0 => spec.count.div_ceil(5),
-            n => n,
-        })
-        .unwrap_or(usize::MAX),
+        top_up_count: usize::try_from(top_up_count(spec)).unwrap_or(usize::MAX),
         rest: RestCriterion::of(&spec.rest),
         fill_time_limit: spec.fill_time_limit.si(),
         settle_time_limit: spec.settle_time_limit.si(),
@@ -408,5 +417,18 @@ mod tests {
         assert!((b.time_limit() - (3.0 + 3.0 * (fall + 1.0) + 3.0)).abs() < 1e-12);
         let s: BulkDensitySpec = toml::from_str(&format!("{text}\nrefill_count = 0")).unwrap();
         assert_eq!(refill_count(&s), 0);
+    }
+
+    /// A top-up pours the refill's count, or a fifth of the count (rounded up) without a refill;
+    /// three at most by default.
+    #[test]
+    fn a_top_up_pours_the_refill_or_a_fifth_of_the_count() {
+        let text = "count = 101\nwall_material = \"steel\"\nmix = []";
+        let plain: BulkDensitySpec = toml::from_str(text).unwrap();
+        let (b, _) = expand_bulk_density(&plain, MaterialId(0), 0).unwrap();
+        assert_eq!((b.refill_count, b.top_up_count, b.top_ups), (0, 21, 3));
+        let shaken: BulkDensitySpec =
+            toml::from_str(&format!("{text}\nshocks = 2\nrefill_count = 40")).unwrap();
+        assert_eq!(top_up_count(&shaken), 40);
     }
 }
