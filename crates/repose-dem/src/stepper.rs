@@ -18,7 +18,7 @@ use rayon::prelude::*;
 use crate::contact::{self, ContactHistory, ContactInput, ContactModel, Rolling, RollingLever};
 use crate::factory::{Factory, FactoryError};
 use crate::health::Instability;
-use crate::integrate;
+use crate::integrate::{self, Symmetry};
 use crate::neighbors::{self, NeighborList, PairContact, SphereLoad};
 use crate::sink::Sink;
 use crate::walls::{WallFrame, WallTouch};
@@ -39,8 +39,10 @@ pub struct StepSettings {
     pub max_overlap_fraction: f64,
     /// Steps between NaN checks, wall-removal checks and sink checks.
     pub check_every: u64,
-    /// Steps between spatial reorderings of the bodies in memory, done at the next neighbour
-    /// rebuild ([`crate::spatial_order`]); 0: never.
+    /// Steps between spatial reorderings of the bodies in memory ([`crate::spatial_order`]),
+    /// each with a neighbour rebuild, at the steps that are multiples of it; 0: never. At fixed
+    /// steps, the order of the force sums does not depend on when the other rebuilds fall, so
+    /// the skin and the rebuild criterion change the speed of a run, not its bits.
     pub sort_every: u64,
 }
 
@@ -272,7 +274,7 @@ impl Simulation {
         lap(&mut times.integrate);
         self.update_spheres();
         lap(&mut times.update_spheres);
-        let rebuild = self.neighbors.needs_rebuild(&self.world);
+        let rebuild = self.sort_due() || self.neighbors.needs_rebuild(&self.world);
         lap(&mut times.neighbor_check);
         if rebuild {
             let built = self.rebuild_neighbors();
@@ -387,28 +389,37 @@ impl Simulation {
                     *l += *t * half;
                     *x += *v * dt;
                 }
-                // Pellets four at a time where four follow each other; each body's arithmetic is
-                // the same either way, so the grouping does not change the results.
+                // Bodies of three different moments four at a time where four follow each other;
+                // each body's arithmetic is the same either way, so the grouping does not change
+                // the results. Spheres and axisymmetric bodies (the pellets) rotate exactly, one
+                // at a time.
                 let mut k = 0;
                 while k < q.len() {
-                    let iso = is_isotropic(inv_i[k]);
+                    let symmetry = Symmetry::of(inv_i[k]);
                     let r = k..(k + ROTATION_LANES).min(q.len());
-                    if !iso
+                    if symmetry == Symmetry::General
                         && let (Ok(qs), Ok(is), Ok(ls)) = (
                             <&mut [DQuat; ROTATION_LANES]>::try_from(&mut q[r.clone()]),
                             <&[DVec3; ROTATION_LANES]>::try_from(&inv_i[r.clone()]),
                             <&[DVec3; ROTATION_LANES]>::try_from(&l[r.clone()]),
                         )
-                        && !is[1..].iter().any(|i| is_isotropic(*i))
+                        && is[1..]
+                            .iter()
+                            .all(|i| Symmetry::of(*i) == Symmetry::General)
                     {
                         integrate::rotate_anisotropic(qs, is, ls, dt);
                         for j in r {
-                            w[j] = integrate::angular_velocity(q[j], inv_i[j], l[j], false);
+                            w[j] = integrate::angular_velocity(
+                                q[j],
+                                inv_i[j],
+                                l[j],
+                                Symmetry::General,
+                            );
                         }
                         k += ROTATION_LANES;
                     } else {
-                        q[k] = integrate::rotate(q[k], inv_i[k], l[k], dt, iso);
-                        w[k] = integrate::angular_velocity(q[k], inv_i[k], l[k], iso);
+                        q[k] = integrate::rotate(q[k], inv_i[k], l[k], dt, symmetry);
+                        w[k] = integrate::angular_velocity(q[k], inv_i[k], l[k], symmetry);
                         k += 1;
                     }
                 }
@@ -435,7 +446,7 @@ impl Simulation {
             .for_each(|(v, l, w, q, f, t, inv_m, inv_i)| {
                 *v += *f * (*inv_m * half);
                 *l += *t * half;
-                *w = integrate::angular_velocity(*q, *inv_i, *l, is_isotropic(*inv_i));
+                *w = integrate::angular_velocity(*q, *inv_i, *l, Symmetry::of(*inv_i));
             });
     }
 
@@ -500,26 +511,33 @@ impl Simulation {
             // Two tasks for the 3,333 spheres of funnel-700 on two threads measured no faster
             // than one (docs/performance.md): a task stays at least this long.
             .with_min_len(SPHERE_TASK)
-            // The spheres of a body are consecutive: its ω̂ (a square root and a division) is
-            // found once and reused for the rest of them.
+            // The spheres of a body are consecutive: its ω̂ (a square root and a division) and its
+            // x axis in the world are found once and reused for the rest of them.
             .for_each_init(
-                || (u32::MAX, DVec3::ZERO),
-                |unit_of, (x, arm, v, w, w_unit, offset, body)| {
+                || (u32::MAX, DVec3::ZERO, DVec3::ZERO),
+                |of, (x, arm, v, w, w_unit, offset, body)| {
                     let k = *body as usize;
                     let omega = b.omega[k];
-                    if unit_of.0 != *body {
-                        *unit_of = (*body, contact::constant_torque::unit_or_zero(omega));
+                    if of.0 != *body {
+                        *of = (
+                            *body,
+                            contact::constant_torque::unit_or_zero(omega),
+                            integrate::body_axis(b.orientation[k], 0),
+                        );
                     }
-                    // A single sphere sits at its body's centre: no rotation of the offset needed.
+                    // A single sphere sits at its body's centre; the spheres of a chain lie on its
+                    // x axis (the pellets: the axis of least inertia); others need the rotation.
                     let a = if *offset == DVec3::ZERO {
                         DVec3::ZERO
+                    } else if offset.y == 0.0 && offset.z == 0.0 {
+                        of.2 * offset.x
                     } else {
                         b.orientation[k] * *offset
                     };
                     *arm = a;
                     *x = b.position[k] + a;
                     *w = omega;
-                    *w_unit = unit_of.1;
+                    *w_unit = of.1;
                     *v = b.velocity[k] + omega.cross(a);
                 },
             );
@@ -546,16 +564,22 @@ impl Simulation {
         Ok(())
     }
 
-    /// Reorders the bodies along a space-filling curve when `sort_every` steps have passed since
-    /// the last time; called just before a neighbour rebuild, which re-finds every contact and
-    /// its history through the spheres' stable uids.
-    fn sort_if_due(&mut self) {
+    /// Whether this step is one of the spatial sort's (a multiple of `sort_every`) and the sort
+    /// has not run at it yet.
+    fn sort_due(&self) -> bool {
         let every = self.settings.sort_every;
         let step = self.world.step;
-        if every == 0 || self.last_sort.is_some_and(|last| step < last + every) {
+        every > 0 && step.is_multiple_of(every) && self.last_sort != Some(step)
+    }
+
+    /// Reorders the bodies along a space-filling curve at the steps that are multiples of
+    /// `sort_every` (see [`Simulation::sort_due`]); called just before a neighbour rebuild, which
+    /// re-finds every contact and its history through the spheres' stable uids.
+    fn sort_if_due(&mut self) {
+        if !self.sort_due() {
             return;
         }
-        self.last_sort = Some(step);
+        self.last_sort = Some(self.world.step);
         let max_r = self
             .world
             .spheres
@@ -827,13 +851,6 @@ fn task_len(n: usize, most: usize) -> usize {
         .clamp(MIN_TASK, most)
 }
 
-/// Whether the principal moments are equal (a sphere), so that ω = L/I in any frame.
-#[inline]
-fn is_isotropic(inverse_inertia: DVec3) -> bool {
-    let i = inverse_inertia;
-    (i.x - i.y).abs() <= 1e-12 * i.x && (i.x - i.z).abs() <= 1e-12 * i.x
-}
-
 /// Rolling lever arm of one side of a contact: `arm` from the body's centre of mass to the sphere
 /// centre, `to_contact` from the sphere centre to the contact point [m].
 #[inline(always)]
@@ -894,9 +911,20 @@ impl BlockSplit<'_> {
     }
 }
 
+/// Candidate pairs sorted into touching and apart at a time by [`block_pair_forces`]: enough to
+/// keep its two passes in the L1 cache, few enough for two small arrays on the stack.
+const PAIR_CHUNK: usize = 256;
+
 /// The contacts of one block: the loads on its spheres `first..first + loads.len()` are summed in
 /// pair order; the load on a sphere j beyond the block goes to the pair's remote slot. Returns
 /// the largest overlap / radius [-].
+///
+/// In a pile of pellets a third or less of the candidate pairs touch, in no order a branch
+/// predictor can follow, so the pairs go in chunks through two passes: the first tests every
+/// candidate (without a branch on the outcome), clears the history of those apart and zeroes
+/// their remote slots, and lists the touching ones; the second evaluates the law on those in
+/// pair order. The touching pairs and their order are those of a single pass, so the sums are
+/// the same bits.
 fn block_pair_forces(
     world: &World,
     model: &ContactModel,
@@ -906,6 +934,7 @@ fn block_pair_forces(
     loads: &mut [SphereLoad],
     remote: &mut [SphereLoad],
 ) -> f64 {
+    let s = &world.spheres;
     loads.fill(SphereLoad::default());
     let end = first + loads.len();
     let mut slot = 0usize;
@@ -913,32 +942,47 @@ fn block_pair_forces(
     // The pairs come sorted by i: sphere i's own side is summed in registers and added once.
     let mut current = first;
     let mut on_current = SphereLoad::default();
-    for c in pairs {
-        let (i, j) = (c.i as usize, c.j as usize);
-        if i != current {
-            loads[current - first] += on_current;
-            on_current = SphereLoad::default();
-            current = i;
-        }
-        match pair_contact(world, model, c, dt) {
-            Some(p) => {
-                on_current += p.on_i;
-                if j < end {
-                    loads[j - first] += p.on_j;
-                } else {
-                    remote[slot] = p.on_j;
-                    slot += 1;
+    let mut touching = [0u16; PAIR_CHUNK];
+    let mut slot_of = [0u32; PAIR_CHUNK];
+    for chunk in pairs.chunks_mut(PAIR_CHUNK) {
+        let mut n = 0usize;
+        for (k, c) in chunk.iter_mut().enumerate() {
+            let (i, j) = (c.i as usize, c.j as usize);
+            let sum = s.radius[i] + s.radius[j];
+            let touches = (s.position[i] - s.position[j]).length_squared() < sum * sum;
+            touching[n] = k as u16;
+            slot_of[n] = slot as u32;
+            n += usize::from(touches);
+            if j >= end {
+                if !touches {
+                    remote[slot] = SphereLoad::default();
                 }
-                // The largest overlap / radius, dividing only when it grows.
-                if p.overlap > worst * p.radius {
-                    worst = p.overlap / p.radius;
-                }
-            }
-            None if j >= end => {
-                remote[slot] = SphereLoad::default();
                 slot += 1;
             }
-            None => {}
+            // Apart: forget the history (writing only when there is something to clear).
+            if !touches && c.history != ContactHistory::default() {
+                c.history = ContactHistory::default();
+            }
+        }
+        for (&k, &at) in touching[..n].iter().zip(&slot_of[..n]) {
+            let c = &mut chunk[usize::from(k)];
+            let (i, j) = (c.i as usize, c.j as usize);
+            if i != current {
+                loads[current - first] += on_current;
+                on_current = SphereLoad::default();
+                current = i;
+            }
+            let p = touching_pair(world, model, c, dt);
+            on_current += p.on_i;
+            if j < end {
+                loads[j - first] += p.on_j;
+            } else {
+                remote[at as usize] = p.on_j;
+            }
+            // The largest overlap / radius, dividing only when it grows.
+            if p.overlap > worst * p.radius {
+                worst = p.overlap / p.radius;
+            }
         }
     }
     if let Some(l) = loads.get_mut(current - first) {
@@ -955,28 +999,16 @@ struct PairOutcome {
     radius: f64,
 }
 
-/// One particle–particle contact, or `None` when the spheres are apart (the history is then
-/// cleared).
+/// One touching particle–particle contact (the spheres overlap: [`block_pair_forces`] tested
+/// them).
 #[inline(always)]
-fn pair_contact(
-    world: &World,
-    model: &ContactModel,
-    c: &mut PairContact,
-    dt: f64,
-) -> Option<PairOutcome> {
+fn touching_pair(world: &World, model: &ContactModel, c: &mut PairContact, dt: f64) -> PairOutcome {
     let s = &world.spheres;
     let (i, j) = (c.i as usize, c.j as usize);
     let d = s.position[i] - s.position[j];
     let (ri, rj) = (s.radius[i], s.radius[j]);
     let sum = ri + rj;
     let dist2 = d.length_squared();
-    if dist2 >= sum * sum {
-        // Apart: forget the history (writing only when there is something to clear).
-        if c.history != ContactHistory::default() {
-            c.history = ContactHistory::default();
-        }
-        return None;
-    }
     let dist = dist2.sqrt();
     // One division for both 1/dist and R* = R_iR_j/(R_i + R_j).
     let (n, r_eff) = if dist > 0.0 {
@@ -1018,7 +1050,7 @@ fn pair_contact(
     let res = contact::evaluate(model, props, &input, &mut c.history);
     // c_i × F = −l_i·(n × F) and c_j × (−F) = −l_j·(n × F): one cross product for both torques.
     let n_cross_f = n.cross(res.force);
-    Some(PairOutcome {
+    PairOutcome {
         on_i: SphereLoad {
             force: res.force,
             torque: res.rolling_torque_i - li * n_cross_f,
@@ -1029,5 +1061,5 @@ fn pair_contact(
         },
         overlap,
         radius: ri.min(rj),
-    })
+    }
 }

@@ -209,9 +209,10 @@ fn pellet_dropped_flat_rebounds_with_restitution() {
 }
 
 /// 600 four-sphere pellets on a plate, thrown with random velocities and spins into each other,
-/// for 600 steps on `threads` threads; returns (position, orientation, angular momentum) per
-/// body in id order.
-fn pellet_heap(threads: usize) -> Vec<(DVec3, DQuat, DVec3)> {
+/// for 600 steps on `threads` threads with neighbour skin `skin` [m] and a spatial sort every
+/// `sort_every` steps; returns (position, orientation, angular momentum) per body in id order,
+/// and the number of neighbour builds.
+fn pellet_heap(threads: usize, skin: f64, sort_every: u64) -> (Vec<(DVec3, DQuat, DVec3)>, u64) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -231,7 +232,8 @@ fn pellet_heap(threads: usize) -> Vec<(DVec3, DQuat, DVec3)> {
             add_body(&mut w, at, v, omega, q);
         }
         add_wall(&mut w, "plate", plane_geometry(DVec3::ZERO, DVec3::Z));
-        let mut sim = simulation(w, 1e-5, 3e-4);
+        let mut sim = simulation(w, 1e-5, skin);
+        sim.settings.sort_every = sort_every;
         for _ in 0..600 {
             sim.step().unwrap();
         }
@@ -245,7 +247,7 @@ fn pellet_heap(threads: usize) -> Vec<(DVec3, DQuat, DVec3)> {
             })
             .collect();
         out.sort_by_key(|e| e.0);
-        out.into_iter().map(|e| e.1).collect()
+        (out.into_iter().map(|e| e.1).collect(), sim.neighbors.builds)
     })
 }
 
@@ -254,11 +256,32 @@ fn pellet_heap(threads: usize) -> Vec<(DVec3, DQuat, DVec3)> {
 /// 3 threads give the same bits (STYLE.md: the thread count changes no result).
 #[test]
 fn a_pellet_heap_gives_the_same_bits_on_any_thread_count() {
-    let one = pellet_heap(1);
+    let one = pellet_heap(1, 3e-4, 1000).0;
     for threads in [2, 3] {
         assert!(
-            one == pellet_heap(threads),
+            one == pellet_heap(threads, 3e-4, 1000).0,
             "results differ between 1 and {threads} threads"
+        );
+    }
+}
+
+/// The spatial sort runs at fixed steps (multiples of `sort_every`), so the skin decides only
+/// when the other rebuilds fall, and the force sums see the same touching pairs in the same
+/// order: three skins, rebuilding at different steps and different numbers of times, with a
+/// sort every 100 steps, give the same bits (docs/performance.md, "The skin changes the bits
+/// only through the spatial sort").
+#[test]
+fn the_skin_changes_when_lists_are_rebuilt_not_the_results() {
+    let (reference, builds) = pellet_heap(1, 3e-4, 100);
+    for skin in [1.5e-4, 1.2e-3] {
+        let (other, other_builds) = pellet_heap(1, skin, 100);
+        assert_ne!(
+            builds, other_builds,
+            "skin {skin} m rebuilt as often as 3e-4 m"
+        );
+        assert!(
+            reference == other,
+            "results differ between skins 3e-4 m and {skin} m"
         );
     }
 }
