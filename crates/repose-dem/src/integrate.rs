@@ -41,7 +41,7 @@ impl Symmetry {
     /// The symmetry of inverse principal moments `inverse_inertia` [1/(kg·m²)]: moments equal
     /// within a relative 1e-12 count as equal (the union-of-spheres and cylinder moments of a
     /// chain are equal to the last bit; a difference of 1e-12 changes ω by as little).
-    #[inline]
+    #[inline(always)]
     pub fn of(inverse_inertia: DVec3) -> Self {
         let i = inverse_inertia;
         let equal = |a: f64, b: f64| (a - b).abs() <= EQUAL_MOMENTS * a;
@@ -130,7 +130,7 @@ fn scaled_half_rotation(x2: f64, k: f64) -> (f64, f64) {
 /// Advances orientation `q` over `h` [s] under torque-free motion with angular momentum `l`
 /// (world frame), inverse principal moments `inverse_inertia` [1/(kg·m²)] of the given
 /// `symmetry` ([`Symmetry::of`]). Returns the new orientation.
-#[inline]
+#[inline(always)]
 pub fn rotate(q: DQuat, inverse_inertia: DVec3, l: DVec3, h: f64, symmetry: Symmetry) -> DQuat {
     match symmetry {
         Symmetry::Isotropic => {

@@ -395,6 +395,14 @@ impl Simulation {
                 // at a time.
                 let mut k = 0;
                 while k < q.len() {
+                    // Spheres first, by the two-comparison test (the three of `Symmetry::of` cost
+                    // the dense column's integrate stage a third).
+                    if is_isotropic(inv_i[k]) {
+                        q[k] = integrate::rotate(q[k], inv_i[k], l[k], dt, Symmetry::Isotropic);
+                        w[k] = l[k] * inv_i[k].x;
+                        k += 1;
+                        continue;
+                    }
                     let symmetry = Symmetry::of(inv_i[k]);
                     let r = k..(k + ROTATION_LANES).min(q.len());
                     if symmetry == Symmetry::General
@@ -446,7 +454,11 @@ impl Simulation {
             .for_each(|(v, l, w, q, f, t, inv_m, inv_i)| {
                 *v += *f * (*inv_m * half);
                 *l += *t * half;
-                *w = integrate::angular_velocity(*q, *inv_i, *l, Symmetry::of(*inv_i));
+                *w = if is_isotropic(*inv_i) {
+                    *l * inv_i.x
+                } else {
+                    integrate::angular_velocity(*q, *inv_i, *l, Symmetry::of(*inv_i))
+                };
             });
     }
 
@@ -851,6 +863,14 @@ fn task_len(n: usize, most: usize) -> usize {
         .clamp(MIN_TASK, most)
 }
 
+/// Whether the principal moments are equal (a sphere), so that ω = L/I in any frame: the test
+/// [`Symmetry::of`] makes first, in two comparisons.
+#[inline(always)]
+fn is_isotropic(inverse_inertia: DVec3) -> bool {
+    let i = inverse_inertia;
+    (i.x - i.y).abs() <= 1e-12 * i.x && (i.x - i.z).abs() <= 1e-12 * i.x
+}
+
 /// Rolling lever arm of one side of a contact: `arm` from the body's centre of mass to the sphere
 /// centre, `to_contact` from the sphere centre to the contact point [m].
 #[inline(always)]
@@ -911,20 +931,9 @@ impl BlockSplit<'_> {
     }
 }
 
-/// Candidate pairs sorted into touching and apart at a time by [`block_pair_forces`]: enough to
-/// keep its two passes in the L1 cache, few enough for two small arrays on the stack.
-const PAIR_CHUNK: usize = 256;
-
 /// The contacts of one block: the loads on its spheres `first..first + loads.len()` are summed in
 /// pair order; the load on a sphere j beyond the block goes to the pair's remote slot. Returns
 /// the largest overlap / radius [-].
-///
-/// In a pile of pellets a third or less of the candidate pairs touch, in no order a branch
-/// predictor can follow, so the pairs go in chunks through two passes: the first tests every
-/// candidate (without a branch on the outcome), clears the history of those apart and zeroes
-/// their remote slots, and lists the touching ones; the second evaluates the law on those in
-/// pair order. The touching pairs and their order are those of a single pass, so the sums are
-/// the same bits.
 fn block_pair_forces(
     world: &World,
     model: &ContactModel,
@@ -934,7 +943,6 @@ fn block_pair_forces(
     loads: &mut [SphereLoad],
     remote: &mut [SphereLoad],
 ) -> f64 {
-    let s = &world.spheres;
     loads.fill(SphereLoad::default());
     let end = first + loads.len();
     let mut slot = 0usize;
@@ -942,47 +950,32 @@ fn block_pair_forces(
     // The pairs come sorted by i: sphere i's own side is summed in registers and added once.
     let mut current = first;
     let mut on_current = SphereLoad::default();
-    let mut touching = [0u16; PAIR_CHUNK];
-    let mut slot_of = [0u32; PAIR_CHUNK];
-    for chunk in pairs.chunks_mut(PAIR_CHUNK) {
-        let mut n = 0usize;
-        for (k, c) in chunk.iter_mut().enumerate() {
-            let (i, j) = (c.i as usize, c.j as usize);
-            let sum = s.radius[i] + s.radius[j];
-            let touches = (s.position[i] - s.position[j]).length_squared() < sum * sum;
-            touching[n] = k as u16;
-            slot_of[n] = slot as u32;
-            n += usize::from(touches);
-            if j >= end {
-                if !touches {
-                    remote[slot] = SphereLoad::default();
+    for c in pairs {
+        let (i, j) = (c.i as usize, c.j as usize);
+        if i != current {
+            loads[current - first] += on_current;
+            on_current = SphereLoad::default();
+            current = i;
+        }
+        match pair_contact(world, model, c, dt) {
+            Some(p) => {
+                on_current += p.on_i;
+                if j < end {
+                    loads[j - first] += p.on_j;
+                } else {
+                    remote[slot] = p.on_j;
+                    slot += 1;
                 }
+                // The largest overlap / radius, dividing only when it grows.
+                if p.overlap > worst * p.radius {
+                    worst = p.overlap / p.radius;
+                }
+            }
+            None if j >= end => {
+                remote[slot] = SphereLoad::default();
                 slot += 1;
             }
-            // Apart: forget the history (writing only when there is something to clear).
-            if !touches && c.history != ContactHistory::default() {
-                c.history = ContactHistory::default();
-            }
-        }
-        for (&k, &at) in touching[..n].iter().zip(&slot_of[..n]) {
-            let c = &mut chunk[usize::from(k)];
-            let (i, j) = (c.i as usize, c.j as usize);
-            if i != current {
-                loads[current - first] += on_current;
-                on_current = SphereLoad::default();
-                current = i;
-            }
-            let p = touching_pair(world, model, c, dt);
-            on_current += p.on_i;
-            if j < end {
-                loads[j - first] += p.on_j;
-            } else {
-                remote[at as usize] = p.on_j;
-            }
-            // The largest overlap / radius, dividing only when it grows.
-            if p.overlap > worst * p.radius {
-                worst = p.overlap / p.radius;
-            }
+            None => {}
         }
     }
     if let Some(l) = loads.get_mut(current - first) {
@@ -999,16 +992,28 @@ struct PairOutcome {
     radius: f64,
 }
 
-/// One touching particle–particle contact (the spheres overlap: [`block_pair_forces`] tested
-/// them).
+/// One particle–particle contact, or `None` when the spheres are apart (the history is then
+/// cleared).
 #[inline(always)]
-fn touching_pair(world: &World, model: &ContactModel, c: &mut PairContact, dt: f64) -> PairOutcome {
+fn pair_contact(
+    world: &World,
+    model: &ContactModel,
+    c: &mut PairContact,
+    dt: f64,
+) -> Option<PairOutcome> {
     let s = &world.spheres;
     let (i, j) = (c.i as usize, c.j as usize);
     let d = s.position[i] - s.position[j];
     let (ri, rj) = (s.radius[i], s.radius[j]);
     let sum = ri + rj;
     let dist2 = d.length_squared();
+    if dist2 >= sum * sum {
+        // Apart: forget the history (writing only when there is something to clear).
+        if c.history != ContactHistory::default() {
+            c.history = ContactHistory::default();
+        }
+        return None;
+    }
     let dist = dist2.sqrt();
     // One division for both 1/dist and R* = R_iR_j/(R_i + R_j).
     let (n, r_eff) = if dist > 0.0 {
@@ -1050,7 +1055,7 @@ fn touching_pair(world: &World, model: &ContactModel, c: &mut PairContact, dt: f
     let res = contact::evaluate(model, props, &input, &mut c.history);
     // c_i × F = −l_i·(n × F) and c_j × (−F) = −l_j·(n × F): one cross product for both torques.
     let n_cross_f = n.cross(res.force);
-    PairOutcome {
+    Some(PairOutcome {
         on_i: SphereLoad {
             force: res.force,
             torque: res.rolling_torque_i - li * n_cross_f,
@@ -1061,5 +1066,5 @@ fn touching_pair(world: &World, model: &ContactModel, c: &mut PairContact, dt: f
         },
         overlap,
         radius: ri.min(rj),
-    }
+    })
 }
