@@ -45,19 +45,27 @@ impl Symmetry {
     pub fn of(inverse_inertia: DVec3) -> Self {
         let i = inverse_inertia;
         let equal = |a: f64, b: f64| (a - b).abs() <= EQUAL_MOMENTS * a;
-        let (xy, xz, yz) = (equal(i.x, i.y), equal(i.x, i.z), equal(i.y, i.z));
-        if xy && xz {
+        if is_isotropic(i) {
             Self::Isotropic
-        } else if yz {
+        } else if equal(i.y, i.z) {
             Self::Axial(0)
-        } else if xz {
+        } else if equal(i.x, i.z) {
             Self::Axial(1)
-        } else if xy {
+        } else if equal(i.x, i.y) {
             Self::Axial(2)
         } else {
             Self::General
         }
     }
+}
+
+/// Whether the three principal moments are equal (a sphere: ω = L/I in any frame), the first
+/// test of [`Symmetry::of`], in two comparisons; the time loop takes it alone for the spheres of
+/// a dense packing, where the other tests of [`Symmetry::of`] cost a third of the integration.
+#[inline(always)]
+pub fn is_isotropic(inverse_inertia: DVec3) -> bool {
+    let i = inverse_inertia;
+    (i.x - i.y).abs() <= EQUAL_MOMENTS * i.x && (i.x - i.z).abs() <= EQUAL_MOMENTS * i.x
 }
 
 /// The inverse moments of an axisymmetric body about its axis `axis` and across it (the mean of

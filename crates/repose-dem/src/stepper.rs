@@ -395,11 +395,11 @@ impl Simulation {
                 // at a time.
                 let mut k = 0;
                 while k < q.len() {
-                    // Spheres first, by the two-comparison test (the three of `Symmetry::of` cost
-                    // the dense column's integrate stage a third).
-                    if is_isotropic(inv_i[k]) {
-                        q[k] = integrate::rotate(q[k], inv_i[k], l[k], dt, Symmetry::Isotropic);
-                        w[k] = l[k] * inv_i[k].x;
+                    // Spheres first, by the two-comparison test alone.
+                    if integrate::is_isotropic(inv_i[k]) {
+                        let iso = Symmetry::Isotropic;
+                        q[k] = integrate::rotate(q[k], inv_i[k], l[k], dt, iso);
+                        w[k] = integrate::angular_velocity(q[k], inv_i[k], l[k], iso);
                         k += 1;
                         continue;
                     }
@@ -454,11 +454,12 @@ impl Simulation {
             .for_each(|(v, l, w, q, f, t, inv_m, inv_i)| {
                 *v += *f * (*inv_m * half);
                 *l += *t * half;
-                *w = if is_isotropic(*inv_i) {
-                    *l * inv_i.x
+                let symmetry = if integrate::is_isotropic(*inv_i) {
+                    Symmetry::Isotropic
                 } else {
-                    integrate::angular_velocity(*q, *inv_i, *l, Symmetry::of(*inv_i))
+                    Symmetry::of(*inv_i)
                 };
+                *w = integrate::angular_velocity(*q, *inv_i, *l, symmetry);
             });
     }
 
@@ -523,26 +524,24 @@ impl Simulation {
             // Two tasks for the 3,333 spheres of funnel-700 on two threads measured no faster
             // than one (docs/performance.md): a task stays at least this long.
             .with_min_len(SPHERE_TASK)
-            // The spheres of a body are consecutive: its ω̂ (a square root and a division) and its
-            // x axis in the world are found once and reused for the rest of them.
+            // The spheres of a body are consecutive: its ω̂ (a square root and a division) and, for
+            // a chain, its x axis in the world are found once and reused for the rest of them.
             .for_each_init(
-                || (u32::MAX, DVec3::ZERO, DVec3::ZERO),
+                || (u32::MAX, DVec3::ZERO, None),
                 |of, (x, arm, v, w, w_unit, offset, body)| {
                     let k = *body as usize;
                     let omega = b.omega[k];
                     if of.0 != *body {
-                        *of = (
-                            *body,
-                            contact::constant_torque::unit_or_zero(omega),
-                            integrate::body_axis(b.orientation[k], 0),
-                        );
+                        *of = (*body, contact::constant_torque::unit_or_zero(omega), None);
                     }
                     // A single sphere sits at its body's centre; the spheres of a chain lie on its
                     // x axis (the pellets: the axis of least inertia); others need the rotation.
                     let a = if *offset == DVec3::ZERO {
                         DVec3::ZERO
                     } else if offset.y == 0.0 && offset.z == 0.0 {
-                        of.2 * offset.x
+                        *of.2
+                            .get_or_insert_with(|| integrate::body_axis(b.orientation[k], 0))
+                            * offset.x
                     } else {
                         b.orientation[k] * *offset
                     };
@@ -861,14 +860,6 @@ const MIN_TASK: usize = 128;
 fn task_len(n: usize, most: usize) -> usize {
     n.div_ceil(rayon::current_num_threads().max(1))
         .clamp(MIN_TASK, most)
-}
-
-/// Whether the principal moments are equal (a sphere), so that ω = L/I in any frame: the test
-/// [`Symmetry::of`] makes first, in two comparisons.
-#[inline(always)]
-fn is_isotropic(inverse_inertia: DVec3) -> bool {
-    let i = inverse_inertia;
-    (i.x - i.y).abs() <= 1e-12 * i.x && (i.x - i.z).abs() <= 1e-12 * i.x
 }
 
 /// Rolling lever arm of one side of a contact: `arm` from the body's centre of mass to the sphere
