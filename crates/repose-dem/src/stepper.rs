@@ -511,6 +511,7 @@ impl Simulation {
     fn update_spheres(&mut self) {
         let b = &self.world.bodies;
         let s = &mut self.world.spheres;
+        let per_task = (s.len() / rayon::current_num_threads().max(1)).max(MIN_TASK);
         (
             s.position.par_iter_mut(),
             s.arm.par_iter_mut(),
@@ -521,9 +522,12 @@ impl Simulation {
             s.body.par_iter(),
         )
             .into_par_iter()
-            // Two tasks for the 3,333 spheres of funnel-700 on two threads measured no faster
-            // than one (docs/performance.md): a task stays at least this long.
-            .with_min_len(SPHERE_TASK)
+            // One task per thread, cut about where the half steps and the per-body sums cut the
+            // bodies, so that each thread writes the spheres of the bodies it works on in every
+            // stage: with one task for all spheres (as here until 2026-12-21), the thread that
+            // ran it wrote the other thread's spheres each step, and on two threads the stage
+            // took twice its one-thread time (docs/performance.md, "Issue 15, fifth session").
+            .with_min_len(per_task)
             // The spheres of a body are consecutive: its ω̂ (a square root and a division) and, for
             // a chain, its x axis in the world are found once and reused for the rest of them.
             .for_each_init(
@@ -845,9 +849,6 @@ const ROTATION_LANES: usize = 4;
 
 /// Bodies per task of the half steps and of the per-body sums, at most.
 const INTEGRATION_CHUNK: usize = 1024;
-
-/// Spheres per task of the sphere update, at least.
-const SPHERE_TASK: usize = 2048;
 
 /// Items per task, at least: below this a task costs more to hand to a thread (a few
 /// microseconds) than its work takes.

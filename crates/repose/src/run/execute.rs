@@ -157,20 +157,25 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
     };
 
     let experiment = case.experiment.clone();
+    // The other workers poll for work through the run instead of sleeping between stages
+    // (run::awake): the same bits, faster on small runs.
+    let threads = opts.threads;
     let ended = pool.install(|| -> Result<(Option<Instability>, Option<Outcome>)> {
-        if resumed.is_none() {
-            // The outputs at t = 0.
-            driver.after_step(&sim, "", 0.0, Duration::ZERO)?;
-        }
-        match &experiment {
-            None => Ok((driver.run_plain(&mut sim)?, None)),
-            Some(exp) => {
-                driver.last = Instant::now();
-                let outcome = exp.run_from(&mut sim, duration, &mut progress, &mut driver)?;
-                let unstable = outcome.as_ref().and_then(|o| o.instability().cloned());
-                Ok((unstable, outcome))
+        super::awake::with_workers_awake(threads, || {
+            if resumed.is_none() {
+                // The outputs at t = 0.
+                driver.after_step(&sim, "", 0.0, Duration::ZERO)?;
             }
-        }
+            match &experiment {
+                None => Ok((driver.run_plain(&mut sim)?, None)),
+                Some(exp) => {
+                    driver.last = Instant::now();
+                    let outcome = exp.run_from(&mut sim, duration, &mut progress, &mut driver)?;
+                    let unstable = outcome.as_ref().and_then(|o| o.instability().cloned());
+                    Ok((unstable, outcome))
+                }
+            }
+        })
     });
     driver.bar.finish_and_clear();
     let (instability, outcome) = ended?;

@@ -8,6 +8,7 @@
 //! - `schedule`: output and checkpoint times.
 //! - `state`: the run's state in a checkpoint, and the checkpoint to resume from.
 
+mod awake;
 mod driver;
 mod execute;
 mod outputs;
