@@ -9,7 +9,7 @@
 //! does; here each worker but the one running the step polls for rayon work until the run ends,
 //! and runs any it finds at once. Where it finds none it yields its CPU to the operating system
 //! rather than spinning, so a run sharing its cores with other work takes no time from it beyond
-//! a system call.
+//! a system call. A run on more threads than cores asks for one poller fewer than the cores.
 //!
 //! The results do not depend on which thread runs what (every stage splits its work at fixed
 //! places and sums in a fixed order), so this changes the speed of a run, not its bits.
