@@ -437,7 +437,7 @@ impl Simulation {
     /// Full-step velocities: `v += F/m·dt/2`, `L += τ·dt/2`, ω from L.
     fn integrate_second_half(&mut self, dt: f64) {
         let b = &mut self.world.bodies;
-        let per_task = task_len(b.len(), INTEGRATION_CHUNK);
+        let per_task = min_len(b.len(), INTEGRATION_CHUNK);
         let half = 0.5 * dt;
         (
             b.velocity.par_iter_mut(),
@@ -511,7 +511,7 @@ impl Simulation {
     fn update_spheres(&mut self) {
         let b = &self.world.bodies;
         let s = &mut self.world.spheres;
-        let per_task = (s.len() / rayon::current_num_threads().max(1)).max(MIN_TASK);
+        let per_task = min_len(s.len(), usize::MAX);
         (
             s.position.par_iter_mut(),
             s.arm.par_iter_mut(),
@@ -523,10 +523,10 @@ impl Simulation {
         )
             .into_par_iter()
             // One task per thread, cut about where the half steps and the per-body sums cut the
-            // bodies, so that each thread writes the spheres of the bodies it works on in every
-            // stage: with one task for all spheres (as here until 2026-12-21), the thread that
-            // ran it wrote the other thread's spheres each step, and on two threads the stage
-            // took twice its one-thread time (docs/performance.md, "Issue 15, fifth session").
+            // bodies, so that each thread writes the spheres of the bodies it works on: with one
+            // task for all spheres, that thread wrote the other's spheres each step, and on two
+            // threads the stage took twice its one-thread time (docs/performance.md, "Issue 15,
+            // fifth session").
             .with_min_len(per_task)
             // The spheres of a body are consecutive: its ω̂ (a square root and a division) and, for
             // a chain, its x axis in the world are found once and reused for the rest of them.
@@ -755,7 +755,7 @@ impl Simulation {
         let g = self.world.gravity;
         let s = &self.world.spheres;
         let b = &mut self.world.bodies;
-        let per_task = task_len(b.len(), INTEGRATION_CHUNK);
+        let per_task = min_len(b.len(), INTEGRATION_CHUNK);
         let sphere_load = |i: usize| -> (DVec3, DVec3) {
             let mut load = nl.loads[i];
             let (a, e) = (
@@ -861,6 +861,15 @@ const MIN_TASK: usize = 128;
 fn task_len(n: usize, most: usize) -> usize {
     n.div_ceil(rayon::current_num_threads().max(1))
         .clamp(MIN_TASK, most)
+}
+
+/// The `with_min_len` of a parallel loop over `n` independent items that should make one task
+/// per thread where the loop is short, as [`task_len`] does for chunks. Rayon halves a run only
+/// while `len / 2 ≥ min`, so the minimum is `n / threads` rounded down: rounded up, as
+/// [`task_len`] rounds a chunk, an odd count (701 bodies during a fill) is never halved and the
+/// loop runs on one thread.
+fn min_len(n: usize, most: usize) -> usize {
+    (n / rayon::current_num_threads().max(1)).clamp(MIN_TASK, most)
 }
 
 /// Rolling lever arm of one side of a contact: `arm` from the body's centre of mass to the sphere

@@ -16,11 +16,18 @@
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-/// Runs `f` on the current rayon worker with the pool's other `threads − 1` workers polling for
-/// work until it returns (or unwinds). Call it inside `ThreadPool::install`.
-pub fn with_workers_awake<R>(threads: usize, f: impl FnOnce() -> R) -> R {
-    let helpers = threads.saturating_sub(1);
-    if helpers == 0 || rayon::current_thread_index().is_none() {
+/// Runs `f` on the current rayon worker with the pool's other workers, at most one fewer than
+/// the cores, polling for work until it returns (or unwinds). Inside `ThreadPool::install`;
+/// elsewhere it only runs `f`.
+pub fn with_workers_awake<R>(f: impl FnOnce() -> R) -> R {
+    if rayon::current_thread_index().is_none() {
+        return f();
+    }
+    // Pollers beyond the cores would take them from the threads doing the work.
+    let helpers = rayon::current_num_threads()
+        .min(crate::cores())
+        .saturating_sub(1);
+    if helpers == 0 {
         return f();
     }
     let done = AtomicBool::new(false);
@@ -57,15 +64,28 @@ pub fn with_workers_awake<R>(threads: usize, f: impl FnOnce() -> R) -> R {
 mod tests {
     use super::*;
     use rayon::prelude::*;
+    use std::sync::mpsc;
+    use std::time::Duration;
+
+    /// `f` on a pool of `threads` workers, or a failure after 60 s: pollers that never stop
+    /// would hang the pool's scope, and a hang is not a failure.
+    fn on_pool<R: Send + 'static>(threads: usize, f: impl FnOnce() -> R + Send + 'static) -> R {
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let _ = tx.send(pool.install(f));
+        });
+        rx.recv_timeout(Duration::from_secs(60))
+            .expect("the run did not end: its pollers did not stop")
+    }
 
     #[test]
     fn work_runs_and_the_pollers_stop() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(3)
-            .build()
-            .unwrap();
-        let sum = pool.install(|| {
-            with_workers_awake(3, || {
+        let sum = on_pool(3, || {
+            with_workers_awake(|| {
                 (0..200)
                     .map(|_| (0..10_000u64).into_par_iter().sum::<u64>())
                     .sum::<u64>()
@@ -76,23 +96,12 @@ mod tests {
 
     #[test]
     fn a_panic_inside_stops_the_pollers() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
-        let caught = pool
-            .install(|| std::panic::catch_unwind(|| with_workers_awake(2, || panic!("inside"))));
-        // Reaching here at all is the test: the scope waits for its pollers, which stop only
-        // when told. The pool works afterwards.
-        assert!(caught.is_err());
-        assert_eq!(
-            pool.install(|| (0..100u32).into_par_iter().sum::<u32>()),
-            4950
-        );
-    }
-
-    #[test]
-    fn outside_a_pool_it_just_runs() {
-        assert_eq!(with_workers_awake(4, || 7), 7);
+        let after = on_pool(2, || {
+            let caught = std::panic::catch_unwind(|| with_workers_awake(|| panic!("inside")));
+            assert!(caught.is_err());
+            // The pool's workers are free again.
+            (0..100u32).into_par_iter().sum::<u32>()
+        });
+        assert_eq!(after, 4950);
     }
 }

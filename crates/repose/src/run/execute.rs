@@ -158,11 +158,9 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
 
     let experiment = case.experiment.clone();
     // The other workers poll for work through the run instead of sleeping between stages
-    // (run::awake): the same bits, faster on small runs. Not more pollers than cores: on more
-    // threads than cores the extra workers sleep when idle, as before.
-    let threads = opts.threads.min(crate::cores());
+    // (run::awake): the same bits, faster on small runs.
     let ended = pool.install(|| -> Result<(Option<Instability>, Option<Outcome>)> {
-        super::awake::with_workers_awake(threads, || {
+        super::awake::with_workers_awake(|| {
             if resumed.is_none() {
                 // The outputs at t = 0.
                 driver.after_step(&sim, "", 0.0, Duration::ZERO)?;
