@@ -585,58 +585,86 @@ impl NeighborList {
             .collect();
         let skin = self.skin;
         let cell_start = &self.cell_start;
-        let chunks: Vec<Vec<PairContact>> = (0..n)
+        // Each pair is tested once, from the sphere whose cell comes first: the half-shell of
+        // LAMMPS' `half/bin/newton` (the sphere's own cell after it in cell order, the next cell
+        // of its row, then the three cells x − 1..=x + 1 of the four rows (y + 1, z) and
+        // (y − 1..=y + 1, z + 1)), half the candidate tests of the 27 cells. The 13 cells and the
+        // rest of the own cell are five contiguous runs of `packed`. A candidate is kept without a
+        // branch (another body, within reach): the tests are unpredictable, and mispredicting
+        // them cost most of the build in a dense multisphere pile. The test is symmetric in the
+        // two spheres (a sum of squares of differences, a sum of radii), so the half shell keeps
+        // exactly the pairs the full one kept.
+        let found: Vec<Vec<PairKey>> = (0..n)
             .into_par_iter()
             .chunks(1024)
-            .map(|idx| {
-                let mut out = Vec::with_capacity(idx.len() * 8);
-                let mut js: Vec<u32> = Vec::with_capacity(64);
-                for i in idx {
-                    let pi = s.position[i];
-                    let ri = s.radius[i];
-                    let bi = s.body[i];
-                    // The sphere's cell, as sorted above (not computed again from its position).
-                    let c = self.cell_of[i] as usize;
+            .map(|ks| {
+                let mut out: Vec<PairKey> = Vec::with_capacity(ks.len() * 4);
+                for k in ks {
+                    let a = &packed[k];
+                    let (pa, ra, ba) = (a.position, a.radius, a.body);
+                    let c = self.cell_of[a.index as usize] as usize;
                     let (cx, cy, cz) = (c % nx, (c / nx) % ny, c / (nx * ny));
-                    js.clear();
-                    // The three cells x − 1..=x + 1 of a row are consecutive in the grid, so a
-                    // row is one slice of `packed`. A candidate is kept without a branch (j > i,
-                    // another body, within reach): the three tests are unpredictable, and
-                    // mispredicting them cost most of the build in a dense multisphere pile.
                     let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(nx - 1));
-                    for z in cz.saturating_sub(1)..=(cz + 1).min(nz - 1) {
+                    let row = |y: usize, z: usize| {
+                        let r = nx * (y + ny * z);
+                        cell_start[r + x0] as usize..cell_start[r + x1 + 1] as usize
+                    };
+                    let mut test = |run: std::ops::Range<usize>| {
+                        let kept0 = out.len();
+                        let mut kept = kept0;
+                        out.resize(kept0 + run.len(), (0, 0));
+                        for b in &packed[run] {
+                            let reach = ra + b.radius + skin;
+                            let near = (b.position - pa).length_squared() < reach * reach;
+                            out[kept] = (a.index.min(b.index), a.index.max(b.index));
+                            kept += usize::from(near & (b.body != ba));
+                        }
+                        out.truncate(kept);
+                    };
+                    test(k + 1..cell_start[c + 1 + usize::from(cx + 1 < nx)] as usize);
+                    if cy + 1 < ny {
+                        test(row(cy + 1, cz));
+                    }
+                    if cz + 1 < nz {
                         for y in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
-                            let row = nx * (y + ny * z);
-                            let cells =
-                                cell_start[row + x0] as usize..cell_start[row + x1 + 1] as usize;
-                            let mut kept = js.len();
-                            js.resize(kept + cells.len(), 0);
-                            for q in &packed[cells] {
-                                let reach = ri + q.radius + skin;
-                                let near = (q.position - pi).length_squared() < reach * reach;
-                                js[kept] = q.index;
-                                kept += usize::from(near & (q.index as usize > i) & (q.body != bi));
-                            }
-                            js.truncate(kept);
+                            test(row(y, cz + 1));
                         }
                     }
-                    js.sort_unstable();
-                    out.extend(js.iter().map(|&j| {
-                        let (mi, mj) = (s.contact_mass[i], s.contact_mass[j as usize]);
-                        PairContact {
-                            i: i as u32,
-                            j,
-                            effective_mass: mi * mj / (mi + mj),
-                            ..Default::default()
-                        }
-                    }));
                 }
                 out
             })
             .collect();
-        self.pairs.reserve_exact(chunks.iter().map(Vec::len).sum());
-        for c in chunks {
-            self.pairs.extend(c);
+        // The pairs in (i, j) order: a counting sort by i, then each sphere's partners sorted
+        // (a handful each). Transient buffers, like `packed`.
+        let total: usize = found.iter().map(Vec::len).sum();
+        let mut start = vec![0u32; n + 1];
+        for &(i, _) in found.iter().flatten() {
+            start[i as usize + 1] += 1;
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut partners = vec![0u32; total];
+        let mut fill = start[..n].to_vec();
+        for &(i, j) in found.iter().flatten() {
+            let f = &mut fill[i as usize];
+            partners[*f as usize] = j;
+            *f += 1;
+        }
+        self.pairs.reserve_exact(total);
+        for i in 0..n {
+            let js = &mut partners[start[i] as usize..start[i + 1] as usize];
+            js.sort_unstable();
+            let mi = s.contact_mass[i];
+            self.pairs.extend(js.iter().map(|&j| {
+                let mj = s.contact_mass[j as usize];
+                PairContact {
+                    i: i as u32,
+                    j,
+                    effective_mass: mi * mj / (mi + mj),
+                    ..Default::default()
+                }
+            }));
         }
     }
 
