@@ -155,12 +155,29 @@ impl NeighborList {
     /// Whether the lists must be rebuilt: sphere count changed, or any sphere (relative to the
     /// walls) moved more than half the skin.
     pub fn needs_rebuild(&self, world: &World) -> bool {
-        let s = &world.spheres;
+        let Some((reference, limit2)) = self.move_limit(world) else {
+            return true;
+        };
+        world
+            .spheres
+            .position
+            .par_iter()
+            .zip(reference.par_iter())
+            .with_min_len(4096)
+            .any(|(p, r)| (*p - *r).length_squared() > limit2)
+    }
+
+    /// The displacement test of [`NeighborList::needs_rebuild`] for a stage that moves the
+    /// spheres and tests them as it goes: `None` when the lists must be rebuilt whatever the
+    /// spheres do (spheres added or removed, the walls moved by half the skin), otherwise the
+    /// spheres' positions at the last build and the square of the distance beyond which one of
+    /// them calls for a rebuild.
+    pub fn move_limit(&self, world: &World) -> Option<(&[DVec3], f64)> {
         if self.stale
-            || self.reference.len() != s.len()
+            || self.reference.len() != world.spheres.len()
             || self.wall_reference.len() != world.walls.len()
         {
-            return true;
+            return None;
         }
         let wall_move = world
             .walls
@@ -175,15 +192,7 @@ impl NeighborList {
             })
             .fold(0.0, f64::max);
         let limit = 0.5 * self.skin - wall_move;
-        if limit <= 0.0 {
-            return true;
-        }
-        let limit2 = limit * limit;
-        s.position
-            .par_iter()
-            .zip(self.reference.par_iter())
-            .with_min_len(4096)
-            .any(|(p, r)| (*p - *r).length_squared() > limit2)
+        (limit > 0.0).then_some((self.reference.as_slice(), limit * limit))
     }
 
     /// Bytes held by the lists and their scratch buffers (capacities, not lengths).

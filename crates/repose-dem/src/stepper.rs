@@ -1,6 +1,7 @@
 //! The time step as named stages: `delete_particles` (every `check_every` steps) and
-//! `insert_particles`, then `integrate_first_half` (kick, drift), `move_walls`, `update_spheres`,
-//! `update_neighbors`, `compute_contact_forces`, `integrate_second_half` (kick), then
+//! `insert_particles`, then `integrate_first_half` (kick, drift), `move_walls`, `update_spheres`
+//! (which also tests whether any sphere moved far enough to call for a neighbour rebuild), the
+//! rebuild when one is due, `compute_contact_forces`, `integrate_second_half` (kick), then
 //! `check_health`. When sinks or factories changed the bodies, the neighbour list is rebuilt
 //! (carrying contact history by stable sphere ids). Inserted bodies overlap nothing, so the
 //! forces on the others stand; forces are recomputed only when a deleted body touched a
@@ -254,8 +255,9 @@ impl Simulation {
             self.stage_times.other += start.elapsed().as_secs_f64();
         }
         if !self.forces_ready {
-            self.update_spheres();
-            self.update_neighbors()?;
+            if self.update_spheres() {
+                self.rebuild_neighbors()?;
+            }
             // Forces at the current state: no time passes, so contact histories do not advance
             // (they already include this state's increment).
             self.compute_contact_forces(0.0);
@@ -272,9 +274,9 @@ impl Simulation {
         self.integrate_first_half(dt);
         self.move_walls(dt);
         lap(&mut times.integrate);
-        self.update_spheres();
+        let moved = self.update_spheres();
         lap(&mut times.update_spheres);
-        let rebuild = self.sort_due() || self.neighbors.needs_rebuild(&self.world);
+        let rebuild = moved || self.sort_due();
         lap(&mut times.neighbor_check);
         if rebuild {
             let built = self.rebuild_neighbors();
@@ -507,12 +509,21 @@ impl Simulation {
         }
     }
 
-    /// Sphere centres, arms, velocities and angular velocities from their bodies.
-    fn update_spheres(&mut self) {
+    /// Sphere centres, arms, velocities and angular velocities from their bodies. Returns
+    /// whether the neighbour lists must be rebuilt ([`NeighborList::needs_rebuild`]), each
+    /// sphere tested as it moves: a separate pass over the positions read on one thread what the
+    /// others had just written.
+    fn update_spheres(&mut self) -> bool {
         let b = &self.world.bodies;
+        let limit = self.neighbors.move_limit(&self.world);
         let s = &mut self.world.spheres;
-        let per_task = min_len(s.len(), usize::MAX);
-        (
+        let n = s.len();
+        let (reference, limit2) = match limit {
+            Some((r, l)) => (r, l),
+            None => (&[][..], f64::INFINITY),
+        };
+        let per_task = min_len(n, usize::MAX);
+        let moved = (
             s.position.par_iter_mut(),
             s.arm.par_iter_mut(),
             s.velocity.par_iter_mut(),
@@ -522,6 +533,12 @@ impl Simulation {
             s.body.par_iter(),
         )
             .into_par_iter()
+            .zip(
+                reference
+                    .par_iter()
+                    .copied()
+                    .chain(rayon::iter::repeat_n(DVec3::ZERO, n - reference.len())),
+            )
             // One task per thread, cut about where the half steps and the per-body sums cut the
             // bodies, so that each thread writes the spheres of the bodies it works on: with one
             // task for all spheres, that thread wrote the other's spheres each step, and on two
@@ -530,9 +547,9 @@ impl Simulation {
             .with_min_len(per_task)
             // The spheres of a body are consecutive: its ω̂ (a square root and a division) and, for
             // a chain, its x axis in the world are found once and reused for the rest of them.
-            .for_each_init(
+            .map_init(
                 || (u32::MAX, DVec3::ZERO, None),
-                |of, (x, arm, v, w, w_unit, offset, body)| {
+                |of, ((x, arm, v, w, w_unit, offset, body), at_build)| {
                     let k = *body as usize;
                     let omega = b.omega[k];
                     if of.0 != *body {
@@ -554,15 +571,11 @@ impl Simulation {
                     *w = omega;
                     *w_unit = of.1;
                     *v = b.velocity[k] + omega.cross(a);
+                    (*x - at_build).length_squared() > limit2
                 },
-            );
-    }
-
-    fn update_neighbors(&mut self) -> Result<(), Instability> {
-        if self.neighbors.needs_rebuild(&self.world) {
-            self.rebuild_neighbors()?;
-        }
-        Ok(())
+            )
+            .reduce(|| false, |a, b| a | b);
+        moved || limit.is_none()
     }
 
     /// Rebuilds the neighbour lists, after the spatial sort when one is due. A position or
