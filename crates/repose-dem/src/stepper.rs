@@ -50,8 +50,11 @@ pub struct StepSettings {
 /// Wall-clock time spent in each stage of the step, accumulated over the run [s].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StageTimes {
+    /// Both half steps (kick, drift, rotation; kick) and the walls' motion.
     pub integrate: f64,
+    /// Sphere states from their bodies, with the displacement test of the neighbour lists.
     pub update_spheres: f64,
+    /// Whether a spatial sort (and with it a rebuild) is due.
     pub neighbor_check: f64,
     pub neighbor_build: f64,
     pub pair_forces: f64,
