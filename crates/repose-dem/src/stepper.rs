@@ -525,59 +525,78 @@ impl Simulation {
             Some((r, l)) => (r, l),
             None => (&[][..], f64::INFINITY),
         };
-        let per_task = min_len(n, usize::MAX);
-        let moved = (
-            s.position.par_iter_mut(),
-            s.arm.par_iter_mut(),
-            s.velocity.par_iter_mut(),
-            s.omega.par_iter_mut(),
-            s.omega_unit.par_iter_mut(),
-            s.offset.par_iter(),
-            s.body.par_iter(),
-        )
-            .into_par_iter()
-            .zip(
-                reference
-                    .par_iter()
-                    .copied()
-                    .chain(rayon::iter::repeat_n(DVec3::ZERO, n - reference.len())),
-            )
-            // One task per thread, cut about where the half steps and the per-body sums cut the
-            // bodies, so that each thread writes the spheres of the bodies it works on: with one
-            // task for all spheres, that thread wrote the other's spheres each step, and on two
-            // threads the stage took twice its one-thread time (docs/performance.md, "Issue 15,
-            // fifth session").
-            .with_min_len(per_task)
-            // The spheres of a body are consecutive: its ω̂ (a square root and a division) and, for
-            // a chain, its x axis in the world are found once and reused for the rest of them.
-            .map_init(
-                || (u32::MAX, DVec3::ZERO, None),
-                |of, ((x, arm, v, w, w_unit, offset, body), at_build)| {
-                    let k = *body as usize;
-                    let omega = b.omega[k];
-                    if of.0 != *body {
-                        *of = (*body, contact::constant_torque::unit_or_zero(omega), None);
-                    }
-                    // A single sphere sits at its body's centre; the spheres of a chain lie on its
-                    // x axis (the pellets: the axis of least inertia); others need the rotation.
-                    let a = if *offset == DVec3::ZERO {
-                        DVec3::ZERO
-                    } else if offset.y == 0.0 && offset.z == 0.0 {
-                        *of.2
-                            .get_or_insert_with(|| integrate::body_axis(b.orientation[k], 0))
-                            * offset.x
-                    } else {
-                        b.orientation[k] * *offset
-                    };
-                    *arm = a;
-                    *x = b.position[k] + a;
-                    *w = omega;
-                    *w_unit = of.1;
-                    *v = b.velocity[k] + omega.cross(a);
-                    (*x - at_build).length_squared() > limit2
-                },
-            )
-            .reduce(|| false, |a, b| a | b);
+        // One task per thread, cut about where the half steps and the per-body sums cut the
+        // bodies, so that each thread writes the spheres of the bodies it works on: with one
+        // task for all spheres, that thread wrote the other's spheres each step, and on two
+        // threads the stage took twice its one-thread time (docs/performance.md, "Issue 15,
+        // fifth session").
+        let chunk = task_len(n, usize::MAX);
+        type Columns<'a> = (
+            &'a mut [DVec3],
+            &'a mut [DVec3],
+            &'a mut [DVec3],
+            &'a mut [DVec3],
+            &'a mut [DVec3],
+            &'a [DVec3],
+            &'a [u32],
+        );
+        // Moves a task's spheres, then tests them against their positions at the last build
+        // (`at_build`, empty when a rebuild is due anyway) while they are still in its cache.
+        let update = |(x, arm, v, w, w_unit, offset, body): Columns, at_build: &[DVec3]| {
+            // The spheres of a body are consecutive: its ω̂ (a square root and a division) and,
+            // for a chain, its x axis in the world are found once and reused for the rest.
+            let mut of = (u32::MAX, DVec3::ZERO, None);
+            let columns = x.iter_mut().zip(arm.iter_mut()).zip(v.iter_mut());
+            let columns = columns.zip(w.iter_mut().zip(w_unit.iter_mut()));
+            for ((((x, arm), v), (w, w_unit)), (offset, body)) in
+                columns.zip(offset.iter().zip(body))
+            {
+                let k = *body as usize;
+                let omega = b.omega[k];
+                if of.0 != *body {
+                    of = (*body, contact::constant_torque::unit_or_zero(omega), None);
+                }
+                // A single sphere sits at its body's centre; the spheres of a chain lie on its
+                // x axis (the pellets: the axis of least inertia); others need the rotation.
+                let a = if *offset == DVec3::ZERO {
+                    DVec3::ZERO
+                } else if offset.y == 0.0 && offset.z == 0.0 {
+                    *of.2
+                        .get_or_insert_with(|| integrate::body_axis(b.orientation[k], 0))
+                        * offset.x
+                } else {
+                    b.orientation[k] * *offset
+                };
+                *arm = a;
+                *x = b.position[k] + a;
+                *w = omega;
+                *w_unit = of.1;
+                *v = b.velocity[k] + omega.cross(a);
+            }
+            x.iter()
+                .zip(at_build)
+                .fold(false, |m, (x, r)| m | ((*x - *r).length_squared() > limit2))
+        };
+        let columns = (
+            s.position.par_chunks_mut(chunk),
+            s.arm.par_chunks_mut(chunk),
+            s.velocity.par_chunks_mut(chunk),
+            s.omega.par_chunks_mut(chunk),
+            s.omega_unit.par_chunks_mut(chunk),
+            s.offset.par_chunks(chunk),
+            s.body.par_chunks(chunk),
+        );
+        let moved = if reference.len() == n {
+            (columns.into_par_iter(), reference.par_chunks(chunk))
+                .into_par_iter()
+                .map(|(c, r)| update(c, r))
+                .reduce(|| false, |a, b| a | b)
+        } else {
+            columns.into_par_iter().for_each(|c| {
+                update(c, &[]);
+            });
+            false
+        };
         moved || limit.is_none()
     }
 
