@@ -94,3 +94,51 @@ fn candidate_pairs_are_the_all_pairs_search() {
         assert_eq!(got, want, "seed {seed}: {} spheres", w.spheres.len());
     }
 }
+
+/// The stepper tests each sphere's displacement as it moves it (`update_spheres`) instead of
+/// calling `NeighborList::needs_rebuild` after: it must rebuild at exactly the steps where
+/// `needs_rebuild` says so. 500 spheres moving at up to 0.4 m/s in every direction over a floor,
+/// under gravity, no spatial sorts (which force builds of their own).
+#[test]
+fn the_stepper_rebuilds_where_needs_rebuild_says() {
+    let mut w = world(
+        material("glass", 2500.0, 1e8, 0.3),
+        material("steel", 7900.0, 1.93e11, 0.3),
+        interaction(0.6, 0.4, 0.0),
+        interaction(0.6, 0.4, 0.0),
+        &[3e-3],
+        ContactModel::default(),
+        DVec3::new(0.0, 0.0, -9.81),
+    );
+    let mut rng = Lcg(7);
+    for k in 0..500 {
+        let at = DVec3::new((k % 10) as f64, ((k / 10) % 10) as f64, (k / 100) as f64);
+        let v = DVec3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5) * 0.8;
+        add_sphere(&mut w, 0, at * 7e-3 + DVec3::splat(4e-3), v, DVec3::ZERO);
+    }
+    add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
+    let mut sim = simulation(w, 1e-5, 0.5e-3);
+    sim.settings.sort_every = 0;
+    sim.step().unwrap();
+    let (mut built, mut kept) = (0, 0);
+    for step in 0..3000 {
+        let before = sim.neighbors.clone();
+        sim.step().unwrap();
+        let rebuilt = sim.neighbors.builds > before.builds;
+        // Positions change only in the first half of a step: they are those the test saw.
+        assert_eq!(
+            rebuilt,
+            before.needs_rebuild(&sim.world),
+            "step {step}: rebuilt {rebuilt}"
+        );
+        if rebuilt {
+            built += 1;
+        } else {
+            kept += 1;
+        }
+    }
+    assert!(
+        built >= 10 && kept >= 1000,
+        "{built} builds, {kept} steps without"
+    );
+}
