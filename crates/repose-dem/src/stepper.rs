@@ -514,8 +514,8 @@ impl Simulation {
 
     /// Sphere centres, arms, velocities and angular velocities from their bodies. Returns
     /// whether the neighbour lists must be rebuilt ([`NeighborList::needs_rebuild`]), each
-    /// sphere tested as it moves: a separate pass over the positions read on one thread what the
-    /// others had just written.
+    /// thread's chunk of spheres tested right after it moved them: a separate pass over the
+    /// positions read on one thread what the others had just written.
     fn update_spheres(&mut self) -> bool {
         let b = &self.world.bodies;
         let limit = self.neighbors.move_limit(&self.world);
