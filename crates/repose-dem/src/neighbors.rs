@@ -555,27 +555,9 @@ impl NeighborList {
             let (x, y, z) = cell_index(*p);
             (x + nx * (y + ny * z)) as u32
         }));
-        // A counting sort by cell: counts, their running sums (each cell's end), then the spheres
-        // placed from the last, each at its cell's end less one, which leaves each cell's start
-        // behind (and the spheres of a cell in increasing index), without a copy of the counts.
-        self.cell_start.clear();
-        self.cell_start.reserve_exact(ncells + 1);
-        self.cell_start.resize(ncells + 1, 0);
-        for &c in &self.cell_of {
-            self.cell_start[c as usize] += 1;
-        }
-        for c in 1..ncells {
-            self.cell_start[c] += self.cell_start[c - 1];
-        }
-        self.cell_start[ncells] = n as u32;
-        self.sorted.clear();
-        self.sorted.reserve_exact(n);
-        self.sorted.resize(n, 0);
-        for (i, &c) in self.cell_of.iter().enumerate().rev() {
-            let start = &mut self.cell_start[c as usize];
-            *start -= 1;
-            self.sorted[*start as usize] = i as u32;
-        }
+        // The spheres by cell (in increasing index within one), each cell's start behind.
+        let cells = self.cell_of.iter().enumerate().map(|(i, &c)| (c, i as u32));
+        counting_sort(ncells, cells, &mut self.cell_start, &mut self.sorted);
         // What the candidate test reads, in cell order: a row of cells is then one contiguous
         // run of memory instead of three loads at scattered indices per candidate. A transient
         // buffer of the build (not kept, so not part of the state or its memory).
@@ -643,23 +625,16 @@ impl NeighborList {
                 out
             })
             .collect();
-        // The pairs in (i, j) order: a counting sort by i, then each sphere's partners sorted
-        // (a handful each). Transient buffers, like `packed`.
-        let total: usize = found.iter().map(Vec::len).sum();
-        let mut start = vec![0u32; n + 1];
-        for &(i, _) in found.iter().flatten() {
-            start[i as usize + 1] += 1;
-        }
-        for i in 0..n {
-            start[i + 1] += start[i];
-        }
-        let mut partners = vec![0u32; total];
-        let mut fill = start[..n].to_vec();
-        for &(i, j) in found.iter().flatten() {
-            let f = &mut fill[i as usize];
-            partners[*f as usize] = j;
-            *f += 1;
-        }
+        // The pairs in (i, j) order: sorted by i, then each sphere's partners sorted (a handful
+        // each). Transient buffers, like `packed`.
+        let (mut start, mut partners) = (Vec::new(), Vec::new());
+        counting_sort(
+            n,
+            found.iter().flatten().copied(),
+            &mut start,
+            &mut partners,
+        );
+        let total = partners.len();
         self.pairs.reserve_exact(total);
         for i in 0..n {
             let js = &mut partners[start[i] as usize..start[i + 1] as usize];
@@ -734,5 +709,36 @@ impl NeighborList {
         for k in 0..n {
             self.wall_offsets[k + 1] += self.wall_offsets[k];
         }
+    }
+}
+
+/// A counting sort of `items` (key below `keys`, value) by key: `sorted` gets the values, those
+/// of one key in the order of `items`, and `start` each key's first slot (length `keys` + 1, the
+/// last the number of items). Counts, their running sums (each key's end), then the items placed
+/// from the last, each at its key's end less one, which leaves each key's start behind without a
+/// copy of the counts.
+fn counting_sort<I>(keys: usize, items: I, start: &mut Vec<u32>, sorted: &mut Vec<u32>)
+where
+    I: DoubleEndedIterator<Item = (u32, u32)> + Clone,
+{
+    start.clear();
+    start.reserve_exact(keys + 1);
+    start.resize(keys + 1, 0);
+    let mut len = 0u32;
+    for (k, _) in items.clone() {
+        start[k as usize] += 1;
+        len += 1;
+    }
+    for k in 1..keys {
+        start[k] += start[k - 1];
+    }
+    start[keys] = len;
+    sorted.clear();
+    sorted.reserve_exact(len as usize);
+    sorted.resize(len as usize, 0);
+    for (k, v) in items.rev() {
+        let at = &mut start[k as usize];
+        *at -= 1;
+        sorted[*at as usize] = v;
     }
 }

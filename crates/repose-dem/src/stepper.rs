@@ -521,10 +521,6 @@ impl Simulation {
         let limit = self.neighbors.move_limit(&self.world);
         let s = &mut self.world.spheres;
         let n = s.len();
-        let (reference, limit2) = match limit {
-            Some((r, l)) => (r, l),
-            None => (&[][..], f64::INFINITY),
-        };
         // One task per thread, cut about where the half steps and the per-body sums cut the
         // bodies, so that each thread writes the spheres of the bodies it works on: with one
         // task for all spheres, that thread wrote the other's spheres each step, and on two
@@ -540,8 +536,10 @@ impl Simulation {
             &'a [DVec3],
             &'a [u32],
         );
+        let limit2 = limit.map_or(f64::INFINITY, |(_, l)| l);
         // Moves a task's spheres, then tests them against their positions at the last build
-        // (`at_build`, empty when a rebuild is due anyway) while they are still in its cache.
+        // (`at_build`, empty when a rebuild is due anyway) while they are still in its cache:
+        // whether one moved further than `sqrt(limit2)`.
         let update = |(x, arm, v, w, w_unit, offset, body): Columns, at_build: &[DVec3]| {
             // The spheres of a body are consecutive: its ω̂ (a square root and a division) and,
             // for a chain, its x axis in the world are found once and reused for the rest.
@@ -586,18 +584,18 @@ impl Simulation {
             s.offset.par_chunks(chunk),
             s.body.par_chunks(chunk),
         );
-        let moved = if reference.len() == n {
-            (columns.into_par_iter(), reference.par_chunks(chunk))
+        match limit {
+            Some((reference, _)) => (columns.into_par_iter(), reference.par_chunks(chunk))
                 .into_par_iter()
                 .map(|(c, r)| update(c, r))
-                .reduce(|| false, |a, b| a | b)
-        } else {
-            columns.into_par_iter().for_each(|c| {
-                update(c, &[]);
-            });
-            false
-        };
-        moved || limit.is_none()
+                .reduce(|| false, |a, b| a | b),
+            None => {
+                columns.into_par_iter().for_each(|c| {
+                    update(c, &[]);
+                });
+                true
+            }
+        }
     }
 
     /// Rebuilds the neighbour lists, after the spatial sort when one is due. A position or
