@@ -8,6 +8,8 @@ sphere at every size, so sphere-steps per second should not depend on the size.
     cases/bench/lattice.py OUT_DIR SIZE [SIZE ...]     # writes OUT_DIR/lattice-SIZE.{toml,csv}
     cases/bench/lattice.py --run OUT_DIR 10000 160000  # ... and runs each with target/release/repose
     REPOSE=/other/build/repose cases/bench/lattice.py --run OUT_DIR 10000   # another build
+    cases/bench/lattice.py --run --rounds 5 OUT_DIR 10000 160000  # sizes in turn, 5 rounds, and
+                                                   # each size's throughput against the first's
 
 SIZE is rounded up to a square of columns times 25 layers (10000 = 20 x 20 x 25; 160000 = 80 x 80
 x 25; 500000 -> 142 x 142 x 25 = 504100). The spheres are in the memory order of a row-by-row scan
@@ -17,6 +19,7 @@ x 25; 500000 -> 142 x 142 x 25 = 504100). The spheres are in the memory order of
 import json
 import math
 import os
+import statistics
 import subprocess
 import sys
 
@@ -114,24 +117,45 @@ def main(argv):
     run = argv[:1] == ["--run"]
     if run:
         argv = argv[1:]
+    rounds = 1
+    if run and argv[:1] == ["--rounds"]:
+        if len(argv) < 2 or not argv[1].isdigit() or int(argv[1]) < 1:
+            sys.exit("lattice.py: --rounds takes a whole number of rounds, at least 1")
+        rounds, argv = int(argv[1]), argv[2:]
     if len(argv) < 2:
         sys.exit(__doc__)
     out = argv[0]
     os.makedirs(out, exist_ok=True)
     repose = os.environ.get("REPOSE") or os.path.join(
         os.path.dirname(os.path.abspath(__file__)), "../../target/release/repose")
-    for size in map(int, argv[1:]):
-        n, case = write(out, size)
-        if not run:
+    cases = [write(out, size) for size in map(int, argv[1:])]
+    if not run:
+        for _, case in cases:
             print(case)
-            continue
-        subprocess.run([repose, "run", case, "--threads", "1"], check=True,
-                       stdout=subprocess.DEVNULL)
-        with open(os.path.join(out, f"lattice-{n}.out", "summary.json")) as f:
-            s = json.load(f)
-        stages = ", ".join(f"{k} {v:.2f}" for k, v in s["stage_times"].items())
-        print(f"{n} spheres: {s['sphere_steps_per_second'] / 1e6:.2f} M sphere-steps/s, "
-              f"wall {s['wall_time']:.1f} s, {s.get('memory_per_sphere', '?')} B/sphere; {stages}")
+        return
+    rates = {n: [] for n, _ in cases}
+    for r in range(rounds):
+        for n, case in cases:
+            subprocess.run([repose, "run", case, "--threads", "1"], check=True,
+                           stdout=subprocess.DEVNULL)
+            with open(os.path.join(out, f"lattice-{n}.out", "summary.json")) as f:
+                s = json.load(f)
+            rates[n].append(s["sphere_steps_per_second"] / 1e6)
+            stages = ", ".join(f"{k} {v:.2f}" for k, v in s["stage_times"].items())
+            prefix = f"round {r + 1}: " if rounds > 1 else ""
+            print(f"{prefix}{n} spheres: {rates[n][-1]:.2f} M sphere-steps/s, "
+                  f"wall {s['wall_time']:.1f} s, {s.get('memory_per_sphere', '?')} B/sphere; "
+                  f"{stages}", flush=True)
+    if rounds > 1:
+        # Each size against the first size of the same round: runs minutes apart on a shared
+        # host differ by more than the sizes do, neighbours in time much less.
+        first = cases[0][0]
+        print(f"\nthroughput against {first} spheres, each round's runs side by side:")
+        for n, _ in cases[1:]:
+            ratios = sorted(a / b for a, b in zip(rates[n], rates[first]))
+            median = statistics.median(ratios)
+            print(f"{n} spheres: median {100 * (median - 1):+.1f} % "
+                  f"(rounds {', '.join(f'{100 * (x - 1):+.1f}' for x in ratios)} %)")
 
 
 if __name__ == "__main__":
