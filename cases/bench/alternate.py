@@ -25,7 +25,11 @@ import sys
 import tempfile
 import time
 
-STAGES = ["integrate", "update_spheres", "neighbor_build", "pair_forces", "wall_forces", "reduce"]
+
+
+def span(xs):
+    """A build's range over its rounds."""
+    return f"{min(xs):.2f}–{max(xs):.2f}" if len(xs) > 1 else f"{xs[0]:.2f}"
 
 
 def shortened(case, duration, out):
@@ -90,18 +94,19 @@ def main():
                 wall, user, s = run(build, case, folder, a.threads)
                 st = s.get("stage_times", {})
                 results[name].append((wall, user, s.get("steps"), st, folder))
-                stages = " ".join(f"{k}={st.get(k, 0.0):.2f}" for k in STAGES)
+                # The stages each build's summary names, in its order (older builds may lack some).
+                stages = " ".join(f"{k}={v:.2f}" for k, v in st.items())
                 load = open("/proc/loadavg").read().split()[0] if os.path.exists("/proc/loadavg") else "?"
                 print(f"{name} round {r}: wall {wall:.2f} s, user {user:.2f} s, steps {s.get('steps')}, {stages}, load {load}", flush=True)
     finally:
         if a.duration:
             os.remove(case)
-    print(f"\nbuild | wall [s] | " + " | ".join(STAGES) + " | steps")
+    stage_names = list(dict.fromkeys(k for rows in results.values() for *_, st, _ in rows for k in st))
+    print("\nbuild | wall [s] | " + " | ".join(stage_names) + " | steps")
     for name in names:
         rows = results[name]
-        span = lambda xs: f"{min(xs):.2f}–{max(xs):.2f}" if len(xs) > 1 else f"{xs[0]:.2f}"
         cells = [span([w for w, *_ in rows])]
-        cells += [span([st.get(k, 0.0) for _, _, _, st, _ in rows]) for k in STAGES]
+        cells += [span([st.get(k, 0.0) for _, _, _, st, _ in rows]) for k in stage_names]
         print(f"{name} | " + " | ".join(cells) + f" | {rows[0][2]}")
     if a.duration:
         states = [os.path.join(rows[-1][4], "states.csv") for rows in results.values()]
