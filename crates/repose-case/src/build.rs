@@ -17,6 +17,7 @@ use repose_dem::factory::{Factory, FactoryError, Insertion, ShapeChoice};
 use repose_dem::ids::{MaterialId, ShapeId};
 use repose_dem::material::{Interaction, Material, PairTable};
 use repose_dem::region::Region;
+use repose_dem::resting::Resting;
 use repose_dem::shape::Shape;
 use repose_dem::sink::{Sink, SinkRule};
 use repose_dem::stepper::{Simulation, StepSettings};
@@ -1128,6 +1129,17 @@ pub(crate) fn build(
             max_overlap_fraction: file.simulation.max_overlap_fraction,
             check_every: CHECK_EVERY,
             sort_every: file.simulation.sort_every,
+            resting: file.simulation.resting.map(|r| {
+                let speed = r.speed.si();
+                Resting {
+                    speed,
+                    // At least one step; `after` is checked > 0.
+                    steps: (r.after.si() / time_step)
+                        .ceil()
+                        .clamp(1.0, f64::from(u32::MAX - 1)) as u32,
+                    wake_speed: r.wake_speed.map_or(2.0 * speed, |w| w.si()),
+                }
+            }),
         },
         duration: file.simulation.duration.si(),
         seed: file.simulation.seed,

@@ -21,6 +21,7 @@
 //! | `skin` | q, length > 0 (neighbour skin) | 0.1 × smallest sphere diameter |
 //! | `max_overlap_fraction` | (0, 1] (instability threshold) | 0.2 |
 //! | `sort_every` | integer ≥ 0, steps between spatial reorderings; 0: never | 1000 |
+//! | `resting` | `{ speed, after, wake_speed }`: resting particles, an opt-in | off; `{}`: 5 mm/s, 20 ms, 2 × speed |
 //! | `[contact]` | | required |
 //! | `normal` | `"hertz"` | `"hertz"` |
 //! | `tangential` | `"mindlin-no-slip"`, `"mindlin-deresiewicz"` | required |
@@ -216,10 +217,38 @@ pub struct Simulation {
     /// LAMMPS `atom_modify sort`); 0: never (default 1000) [-].
     #[serde(default = "default_sort_every")]
     pub sort_every: u64,
+    /// Resting particles, an opt-in: bodies that have moved slower than `speed` for `after` are
+    /// put to rest until something faster than `wake_speed` touches them (default: off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resting: Option<RestingSpec>,
 }
 
 fn default_sort_every() -> u64 {
     1000
+}
+
+/// `simulation.resting = { speed, after, wake_speed }` (repose-dem's `resting` module).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RestingSpec {
+    /// A body rests once its centre and its rim have moved slower than this for `after`, > 0
+    /// (default 5 mm/s) [m/s].
+    #[serde(default = "default_resting_speed")]
+    pub speed: Velocity,
+    /// How long a body moves slower than `speed` before it rests, > 0 (default 20 ms) [s].
+    #[serde(default = "default_resting_after")]
+    pub after: Time,
+    /// A resting body wakes when a touching particle or a moving wall moves faster than this
+    /// relative to it, > 0 (default 2 × `speed`) [m/s].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wake_speed: Option<Velocity>,
+}
+
+fn default_resting_speed() -> Velocity {
+    Velocity::new(0.005)
+}
+fn default_resting_after() -> Time {
+    Time::new(0.02)
 }
 
 fn default_time_step_fraction() -> f64 {

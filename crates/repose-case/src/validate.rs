@@ -195,6 +195,24 @@ pub(crate) fn check_ranges(p: &Partial, out: &mut Problems<'_, '_>) {
             "in (0, 1]",
             None,
         );
+        if let Some(r) = &s.resting {
+            let wake = r.wake_speed.map(|w| ("wake_speed", w.si(), "> 0 (m/s)"));
+            for (name, v, range) in [
+                ("speed", r.speed.si(), "> 0 (m/s)"),
+                ("after", r.after.si(), "> 0 (s)"),
+            ]
+            .into_iter()
+            .chain(wake)
+            {
+                out.range(
+                    positive(v),
+                    format!("simulation.resting.{name}"),
+                    v,
+                    range,
+                    Some("leave it out for the default (docs/case-file.md, \"Resting particles\")"),
+                );
+            }
+        }
     }
     if let Some(c) = &p.contact {
         if let Some(d) = c.rolling_damping {

@@ -15,6 +15,7 @@ pub mod integrate;
 pub mod material;
 pub mod neighbors;
 pub mod region;
+pub mod resting;
 pub mod shape;
 pub mod sink;
 pub mod spatial_order;

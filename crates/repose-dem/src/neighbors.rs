@@ -412,13 +412,17 @@ impl NeighborList {
             })
             .collect();
         old_pairs.sort_unstable_by_key(|e| e.0);
-        let mut old_walls: Vec<((u32, u32, u32), ContactHistory)> = self
+        // The last force travels with the history: the force stage recomputes it for every
+        // contact but those of resting spheres with still walls (crate::resting), whose last
+        // force is what the wall's reaction sums.
+        type WallKept = (ContactHistory, DVec3, DVec3);
+        let mut old_walls: Vec<((u32, u32, u32), WallKept)> = self
             .walls
             .iter()
-            .filter(|c| c.history != ContactHistory::default())
+            .filter(|c| c.history != ContactHistory::default() || c.force != DVec3::ZERO)
             .filter_map(|c| {
                 let k = now(c.sphere);
-                (k != u32::MAX).then_some(((k, c.wall, c.feature), c.history))
+                (k != u32::MAX).then_some(((k, c.wall, c.feature), (c.history, c.force, c.torque)))
             })
             .collect();
         old_walls.sort_unstable_by_key(|e| e.0);
@@ -439,7 +443,7 @@ impl NeighborList {
         self.build_walls(world);
         for c in &mut self.walls {
             if let Ok(k) = old_walls.binary_search_by_key(&(c.sphere, c.wall, c.feature), |e| e.0) {
-                c.history = old_walls[k].1;
+                (c.history, c.force, c.torque) = old_walls[k].1;
             }
         }
 

@@ -11,6 +11,7 @@
 //! per-body sums take blocks, slots and wall contacts in a fixed order, so results are bitwise
 //! identical for any thread count.
 
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use glam::{DQuat, DVec3};
@@ -21,6 +22,7 @@ use crate::factory::{Factory, FactoryError};
 use crate::health::Instability;
 use crate::integrate::{self, Symmetry};
 use crate::neighbors::{self, NeighborList, PairContact, SphereLoad};
+use crate::resting::{self, ASLEEP, Resting};
 use crate::sink::Sink;
 use crate::walls::{WallFrame, WallTouch};
 use crate::world::{Removal, World};
@@ -45,6 +47,8 @@ pub struct StepSettings {
     /// steps, the order of the force sums does not depend on when the other rebuilds fall, so
     /// the skin and the rebuild criterion change the speed of a run, not its bits.
     pub sort_every: u64,
+    /// Resting particles ([`crate::resting`]); `None` (the default): every body moves every step.
+    pub resting: Option<Resting>,
 }
 
 /// Wall-clock time spent in each stage of the step, accumulated over the run [s].
@@ -103,6 +107,10 @@ pub struct Simulation {
     remove_scratch: Vec<bool>,
     /// Scratch of the wall-force stage: each wall's frame at this step.
     wall_frames: Vec<WallFrame>,
+    /// With resting particles: per body, whether a contact this step wakes it.
+    wake: Vec<AtomicBool>,
+    /// With resting particles: each shape's bounding radius [m].
+    bound_radii: Vec<f64>,
 }
 
 impl Simulation {
@@ -125,6 +133,8 @@ impl Simulation {
             last_sort: None,
             remove_scratch: Vec::new(),
             wall_frames: Vec::new(),
+            wake: Vec::new(),
+            bound_radii: Vec::new(),
         }
     }
 
@@ -242,9 +252,13 @@ impl Simulation {
     /// Tells the stepper that bodies were added to or removed from the world: the neighbour list
     /// is rebuilt and forces are recomputed at the current state before the next step (contact
     /// histories do not advance then). Factories and sinks run by the stepper need no call.
+    /// With resting particles, every body wakes.
     pub fn bodies_changed(&mut self) {
         self.neighbors.invalidate();
         self.forces_ready = false;
+        if self.settings.resting.is_some() {
+            resting::wake_all(&mut self.world);
+        }
     }
 
     /// Advances one time step.
@@ -256,6 +270,14 @@ impl Simulation {
             }
             self.insert_particles();
             self.stage_times.other += start.elapsed().as_secs_f64();
+        }
+        if self.settings.resting.is_some() {
+            let n = self.world.bodies.len();
+            self.wake.truncate(n);
+            self.wake.resize_with(n, AtomicBool::default);
+            if self.bound_radii.len() != self.world.shapes.len() {
+                self.bound_radii = resting::bound_radii(&self.world);
+            }
         }
         if !self.forces_ready {
             if self.update_spheres() {
@@ -296,6 +318,9 @@ impl Simulation {
         self.reduce_forces();
         lap(&mut times.reduce);
         self.integrate_second_half(dt);
+        if let Some(r) = &self.settings.resting {
+            resting::settle(&mut self.world, r, &self.bound_radii, &self.wake);
+        }
         lap(&mut times.integrate);
         self.world.step += 1;
         // t = n·dt rather than a running sum, so output and removal times do not drift.
@@ -372,6 +397,15 @@ impl Simulation {
     /// Positions, orientations and half-step velocities: `v += F/m·dt/2`, `L += τ·dt/2`,
     /// `x += v·dt`, free rotation over dt.
     fn integrate_first_half(&mut self, dt: f64) {
+        if self.settings.resting.is_some() {
+            self.first_half::<true>(dt);
+        } else {
+            self.first_half::<false>(dt);
+        }
+    }
+
+    /// [`Simulation::integrate_first_half`]; with `RESTING`, resting bodies are left as they are.
+    fn first_half<const RESTING: bool>(&mut self, dt: f64) {
         let b = &mut self.world.bodies;
         let half = 0.5 * dt;
         let chunk = task_len(b.len(), INTEGRATION_CHUNK).next_multiple_of(ROTATION_LANES);
@@ -385,14 +419,25 @@ impl Simulation {
             b.torque.par_chunks(chunk),
             b.inverse_mass.par_chunks(chunk),
             b.inverse_inertia.par_chunks(chunk),
+            b.rest.par_chunks(chunk),
         )
             .into_par_iter()
-            .for_each(|(x, v, q, l, w, f, t, inv_m, inv_i)| {
-                let translation = x.iter_mut().zip(v.iter_mut()).zip(f).zip(inv_m);
-                for ((((x, v), f), inv_m), (l, t)) in translation.zip(l.iter_mut().zip(t)) {
-                    *v += *f * (*inv_m * half);
-                    *l += *t * half;
-                    *x += *v * dt;
+            .for_each(|(x, v, q, l, w, f, t, inv_m, inv_i, rest)| {
+                if RESTING {
+                    for k in 0..x.len() {
+                        if rest[k] != ASLEEP {
+                            v[k] += f[k] * (inv_m[k] * half);
+                            l[k] += t[k] * half;
+                            x[k] += v[k] * dt;
+                        }
+                    }
+                } else {
+                    let translation = x.iter_mut().zip(v.iter_mut()).zip(f).zip(inv_m);
+                    for ((((x, v), f), inv_m), (l, t)) in translation.zip(l.iter_mut().zip(t)) {
+                        *v += *f * (*inv_m * half);
+                        *l += *t * half;
+                        *x += *v * dt;
+                    }
                 }
                 // Bodies of three different moments four at a time where four follow each other;
                 // each body's arithmetic is the same either way, so the grouping does not change
@@ -400,6 +445,10 @@ impl Simulation {
                 // at a time.
                 let mut k = 0;
                 while k < q.len() {
+                    if RESTING && rest[k] == ASLEEP {
+                        k += 1;
+                        continue;
+                    }
                     // Spheres first, by the two-comparison test alone.
                     if integrate::is_isotropic(inv_i[k]) {
                         let iso = Symmetry::Isotropic;
@@ -419,6 +468,7 @@ impl Simulation {
                         && is[1..]
                             .iter()
                             .all(|i| Symmetry::of(*i) == Symmetry::General)
+                        && (!RESTING || rest[r.clone()].iter().all(|&r| r != ASLEEP))
                     {
                         integrate::rotate_anisotropic(qs, is, ls, dt);
                         for j in r {
@@ -509,6 +559,9 @@ impl Simulation {
         }
         if removed {
             self.neighbors.invalidate();
+            if self.settings.resting.is_some() {
+                resting::wake_all(&mut self.world);
+            }
         }
     }
 
@@ -665,9 +718,27 @@ impl Simulation {
             0.0
         } else {
             let (pairs, loads, remote) = (&mut nl.pairs, &mut nl.loads, &mut nl.remote_loads);
-            split.run(0..blocks, pairs, loads, remote, &|first, p, l, r| {
-                block_pair_forces(world, &model, dt, first, p, l, r)
-            })
+            let wake = &self.wake;
+            let resting = self.settings.resting.map(|r| r.wake_speed);
+            split.run(
+                0..blocks,
+                pairs,
+                loads,
+                remote,
+                &|first, p, l, r| match resting {
+                    Some(speed) => {
+                        let waking = Waking { wake, speed };
+                        block_pair_forces::<true>(world, &model, dt, first, p, l, r, waking)
+                    }
+                    None => {
+                        let waking = Waking {
+                            wake: &[],
+                            speed: f64::INFINITY,
+                        };
+                        block_pair_forces::<false>(world, &model, dt, first, p, l, r, waking)
+                    }
+                },
+            )
         };
     }
 
@@ -681,6 +752,8 @@ impl Simulation {
         self.wall_frames.clear();
         self.wall_frames.extend(walls.iter().map(|w| w.frame()));
         let frames = &self.wall_frames;
+        let resting = self.settings.resting.is_some();
+        let wake = &self.wake;
         let max_wall = self
             .neighbors
             .walls
@@ -690,6 +763,16 @@ impl Simulation {
             .map_init(Vec::new, |kept: &mut Vec<(usize, WallTouch)>, group| {
                 let i = group[0].sphere as usize;
                 let (x, r) = (s.position[i], s.radius[i]);
+                // A resting sphere's contacts with still walls keep their history and their
+                // last force ([`crate::resting`]); a moving wall that touches it wakes it.
+                let asleep = resting && s.asleep[i] != 0;
+                if asleep
+                    && group.iter().all(|c| {
+                        !walls[c.wall as usize].active || frames[c.wall as usize].is_still()
+                    })
+                {
+                    return 0.0;
+                }
                 // Touches of this sphere; of those that are one physical contact with one smooth
                 // surface (a sphere on the shared edge of two triangles), only the deepest is kept
                 // (ties to the lower feature id), so no double force arises.
@@ -774,6 +857,9 @@ impl Simulation {
                     c.force = res.force;
                     c.torque = lever_c.cross(res.force) + res.rolling_torque_i;
                     worst = worst.max(t.overlap / r);
+                    if asleep && !frame.is_still() {
+                        resting::mark(wake, s.body[i]);
+                    }
                 }
                 worst
             })
@@ -965,10 +1051,21 @@ impl BlockSplit<'_> {
     }
 }
 
+/// What wakes resting bodies in the force stages: a flag per body, and the contact speed above
+/// which a resting body wakes [m/s].
+#[derive(Clone, Copy)]
+struct Waking<'a> {
+    wake: &'a [AtomicBool],
+    speed: f64,
+}
+
 /// The contacts of one block: the loads on its spheres `first..first + loads.len()` are summed in
 /// pair order; the load on a sphere j beyond the block goes to the pair's remote slot. Returns
-/// the largest overlap / radius [-].
-fn block_pair_forces(
+/// the largest overlap / radius [-]. With `RESTING`, a pair of two resting spheres is skipped
+/// (its history kept, no load) and a touching pair of a resting and an awake sphere wakes the
+/// resting one when it is fast enough ([`crate::resting`]).
+#[allow(clippy::too_many_arguments)]
+fn block_pair_forces<const RESTING: bool>(
     world: &World,
     model: &ContactModel,
     dt: f64,
@@ -976,6 +1073,7 @@ fn block_pair_forces(
     pairs: &mut [PairContact],
     loads: &mut [SphereLoad],
     remote: &mut [SphereLoad],
+    waking: Waking<'_>,
 ) -> f64 {
     loads.fill(SphereLoad::default());
     let end = first + loads.len();
@@ -991,8 +1089,38 @@ fn block_pair_forces(
             on_current = SphereLoad::default();
             current = i;
         }
+        let mut resting_side = None;
+        if RESTING {
+            let s = &world.spheres;
+            let (rest_i, rest_j) = (s.asleep[i] != 0, s.asleep[j] != 0);
+            if rest_i && rest_j {
+                if j >= end {
+                    remote[slot] = SphereLoad::default();
+                    slot += 1;
+                }
+                continue;
+            }
+            resting_side = if rest_i {
+                Some(i)
+            } else if rest_j {
+                Some(j)
+            } else {
+                None
+            };
+        }
         match pair_contact(world, model, c, dt) {
             Some(p) => {
+                if RESTING && let Some(k) = resting_side {
+                    let s = &world.spheres;
+                    let speed = resting::contact_speed(
+                        s.velocity[i] - s.velocity[j],
+                        s.omega[i].length() * s.radius[i],
+                        s.omega[j].length() * s.radius[j],
+                    );
+                    if speed > waking.speed {
+                        resting::mark(waking.wake, s.body[k]);
+                    }
+                }
                 on_current += p.on_i;
                 if j < end {
                     loads[j - first] += p.on_j;

@@ -35,6 +35,9 @@ pub struct Spheres {
     pub material: Vec<u16>,
     /// Stable id, unique over the run (keys contact history).
     pub uid: Vec<u32>,
+    /// 1 while the owning body rests ([`crate::resting`]), else 0; kept with the body's
+    /// `rest` by the stepper.
+    pub asleep: Vec<u8>,
 }
 
 /// Bytes held by a vector (its capacity).
@@ -123,6 +126,7 @@ columns!(Spheres {
     body,
     material,
     uid,
+    asleep,
 });
 
 impl Spheres {
@@ -181,6 +185,9 @@ pub struct Bodies {
     pub force: Vec<DVec3>,
     /// Total torque about the centre of mass [N·m].
     pub torque: Vec<DVec3>,
+    /// Steps in a row the body has moved slower than the resting speed, or
+    /// [`crate::resting::ASLEEP`] while it rests; always 0 without `resting` ([`crate::resting`]).
+    pub rest: Vec<u32>,
 }
 
 columns!(Bodies {
@@ -200,6 +207,7 @@ columns!(Bodies {
     id,
     force,
     torque,
+    rest,
 });
 
 impl Bodies {
@@ -441,6 +449,7 @@ impl World {
         bodies.id.push(self.next_body_id);
         bodies.force.push(DVec3::ZERO);
         bodies.torque.push(DVec3::ZERO);
+        bodies.rest.push(0);
         self.next_body_id += 1;
         let cube_sum: f64 = s.spheres.iter().map(|c| c.1.powi(3)).sum();
         let sp = &mut self.spheres;
@@ -461,6 +470,7 @@ impl World {
             sp.body.push(b as u32);
             sp.material.push(material.0);
             sp.uid.push(self.next_sphere_uid);
+            sp.asleep.push(0);
             self.next_sphere_uid += 1;
         }
         BodyId(b as u32)

@@ -430,6 +430,7 @@ mod tests {
                 max_overlap_fraction: 0.5,
                 check_every: 100,
                 sort_every: 1000,
+                resting: None,
             },
         );
         // Settle on the floor.

@@ -1,7 +1,7 @@
 //! Checkpoints: the whole state of a run in one file, to continue it later with
 //! `repose run --resume` and the same bits as a run that was never stopped.
 //!
-//! Format version 1 (docs/case-file.md, "Checkpoints"), all integers little-endian:
+//! Format version 2 (version 1 lacked the resting columns) (docs/case-file.md, "Checkpoints"), all integers little-endian:
 //!
 //! | bytes | content |
 //! |---|---|
@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 pub const MAGIC: &[u8; 8] = b"REPOSECK";
 
 /// The version of the format; a checkpoint of another version is not read.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// The folder of the checkpoints inside a run's output folder.
 pub const FOLDER: &str = "checkpoints";

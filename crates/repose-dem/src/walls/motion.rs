@@ -241,6 +241,12 @@ impl WallFrame {
         }
     }
 
+    /// Whether the wall stands still at this step (no translation, no rotation).
+    #[inline]
+    pub fn is_still(&self) -> bool {
+        self.velocity == DVec3::ZERO && self.angular_velocity() == DVec3::ZERO
+    }
+
     /// Angular velocity of the wall [rad/s].
     #[inline]
     pub fn angular_velocity(&self) -> DVec3 {

@@ -96,6 +96,7 @@ pub fn simulation(world: World, dt: f64, skin: f64) -> Simulation {
             max_overlap_fraction: 0.5,
             check_every: 100,
             sort_every: 1000,
+            resting: None,
         },
     )
 }

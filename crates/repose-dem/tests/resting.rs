@@ -1,0 +1,306 @@
+//! Resting particles (`repose_dem::resting`, an opt-in): a body that stays slow comes to rest,
+//! what rests costs no work and stays where it is, the walls still carry it, and a faster touch,
+//! a removed wall or a moving wall wakes it. Results stay bitwise independent of the thread
+//! count.
+
+mod common;
+use common::*;
+use repose_dem::contact::{ContactModel, Rolling};
+use repose_dem::glam::DVec3;
+use repose_dem::resting::{ASLEEP, Resting};
+use repose_dem::stepper::Simulation;
+use repose_dem::walls::{Disk, WallGeometry};
+use repose_dem::world::{Removal, World};
+
+const G: DVec3 = DVec3::new(0.0, 0.0, -9.81);
+
+/// Balls of 5 mm radius (1000 kg/m³, 10 MPa) over steel, no rolling friction.
+fn balls(mu: f64) -> World {
+    world(
+        material("ball", 1000.0, 1e7, 0.3),
+        material("steel", 7800.0, 2e11, 0.3),
+        interaction(0.5, mu, 0.0),
+        interaction(0.5, mu, 0.0),
+        &[5e-3],
+        ContactModel {
+            rolling: Rolling::None,
+            ..ContactModel::default()
+        },
+        G,
+    )
+}
+
+/// The defaults of the case file's `resting = {}`: 5 mm/s for 20 ms, woken at 10 mm/s.
+fn resting(dt: f64) -> Resting {
+    Resting {
+        speed: 0.005,
+        steps: (0.02 / dt).ceil() as u32,
+        wake_speed: 0.01,
+    }
+}
+
+fn with_resting(w: World, dt: f64) -> Simulation {
+    let mut sim = simulation(w, dt, 5e-4);
+    sim.settings.resting = Some(resting(dt));
+    sim
+}
+
+fn run_to(sim: &mut Simulation, t: f64) {
+    while sim.world.time < t {
+        sim.step().unwrap();
+    }
+}
+
+/// A ball dropped 2 mm onto a floor bounces, settles and comes to rest. Resting, it does not move
+/// (its position the same bits over 0.1 s), and the floor's reaction is still its weight: Hertz
+/// contact at static equilibrium carries m·g; the force stored when it came to rest differs from
+/// m·g only by the dashpot's part at under 5 mm/s, about 2 % here (c·v with c ≈ 2ζ√(k m)).
+#[test]
+fn a_ball_on_a_floor_comes_to_rest_and_the_floor_still_carries_it() {
+    let dt = 5e-6;
+    let mut w = balls(0.3);
+    add_sphere(
+        &mut w,
+        0,
+        DVec3::new(0.0, 0.0, 7e-3),
+        DVec3::ZERO,
+        DVec3::ZERO,
+    );
+    add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
+    let mut sim = with_resting(w, dt);
+    run_to(&mut sim, 0.3);
+    assert_eq!(
+        sim.world.bodies.rest[0], ASLEEP,
+        "the ball did not come to rest"
+    );
+    assert_eq!(sim.world.spheres.asleep[0], 1);
+    assert_eq!(sim.world.bodies.velocity[0], DVec3::ZERO);
+    let at_rest = sim.world.bodies.position[0];
+    let weight = sim.world.bodies.mass[0] * 9.81;
+    run_to(&mut sim, 0.4);
+    assert_eq!(
+        sim.world.bodies.position[0], at_rest,
+        "a resting ball moved"
+    );
+    let reaction = sim.wall_forces[0];
+    assert!(
+        rel(reaction.z, -weight) < 0.02 && reaction.x == 0.0 && reaction.y == 0.0,
+        "floor reaction {reaction} against the weight {weight} N"
+    );
+    // The same ball without resting settles at the same height (its overlap to a micrometre).
+    let mut w = balls(0.3);
+    add_sphere(
+        &mut w,
+        0,
+        DVec3::new(0.0, 0.0, 7e-3),
+        DVec3::ZERO,
+        DVec3::ZERO,
+    );
+    add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
+    let mut awake = simulation(w, dt, 5e-4);
+    run_to(&mut awake, 0.4);
+    let dz = (awake.world.bodies.position[0].z - at_rest.z).abs();
+    assert!(dz < 1e-6, "rests {dz} m from where it settles awake");
+}
+
+/// A ball dropped 10 mm onto a resting ball wakes it (the touch at about 0.4 m/s is far above
+/// the wake speed): the lower ball, pressed into the floor, moves, and the upper one rebounds as
+/// it does without resting. Its rebound speed, which the lost half kick of the woken ball (one
+/// step of 5 µs out of a contact of about 400 µs) barely changes, is within 2 % of the awake run.
+#[test]
+fn a_ball_dropped_onto_a_resting_ball_wakes_it() {
+    let dt = 5e-6;
+    let build = || {
+        let mut w = balls(0.3);
+        add_sphere(
+            &mut w,
+            0,
+            DVec3::new(0.0, 0.0, 5e-3),
+            DVec3::ZERO,
+            DVec3::ZERO,
+        );
+        add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
+        w
+    };
+    let drop = |sim: &mut Simulation| {
+        let z = sim.world.bodies.position[0].z + 0.02;
+        add_sphere(
+            &mut sim.world,
+            0,
+            DVec3::new(0.0, 0.0, z),
+            DVec3::ZERO,
+            DVec3::ZERO,
+        );
+        sim.bodies_changed();
+    };
+    let mut rest = with_resting(build(), dt);
+    run_to(&mut rest, 0.1);
+    assert_eq!(rest.world.bodies.rest[0], ASLEEP);
+    let mut awake = simulation(build(), dt, 5e-4);
+    run_to(&mut awake, 0.1);
+    // bodies_changed wakes every body: put the lower ball back to rest by letting it settle.
+    drop(&mut rest);
+    drop(&mut awake);
+    let mut woke = false;
+    let mut rebound = [0.0f64; 2];
+    for (k, sim) in [&mut rest, &mut awake].into_iter().enumerate() {
+        let start = sim.world.time;
+        while sim.world.time < start + 0.08 {
+            sim.step().unwrap();
+            if k == 0 && sim.world.time < start + 0.04 {
+                // Before the impact (at about 45 ms) the lower ball is back at rest.
+                if sim.world.time > start + 0.03 {
+                    assert_eq!(
+                        sim.world.bodies.rest[0], ASLEEP,
+                        "not at rest before the impact"
+                    );
+                }
+            } else if k == 0 && sim.world.bodies.rest[0] != ASLEEP {
+                woke = true;
+            }
+            rebound[k] = rebound[k].max(sim.world.bodies.velocity[1].z);
+        }
+    }
+    assert!(woke, "the impact did not wake the resting ball");
+    assert!(
+        rebound[1] > 0.1,
+        "no rebound without resting: {}",
+        rebound[1]
+    );
+    assert!(
+        rel(rebound[0], rebound[1]) < 0.02,
+        "rebound {} m/s with resting, {} m/s without",
+        rebound[0],
+        rebound[1]
+    );
+}
+
+/// A ball at rest on a gate falls when the gate is taken away, as it does without resting
+/// (walls.rs: the drop ½g(t − t_r)² within 1 %): a removed wall wakes every body.
+#[test]
+fn a_removed_gate_wakes_the_resting_ball() {
+    let dt = 5e-6;
+    let mut w = balls(0.3);
+    add_sphere(
+        &mut w,
+        0,
+        DVec3::new(0.0, 0.0, 5e-3),
+        DVec3::ZERO,
+        DVec3::ZERO,
+    );
+    add_wall(
+        &mut w,
+        "gate",
+        WallGeometry::Disk(Disk::new(DVec3::ZERO, DVec3::Z, 0.02).unwrap()),
+    );
+    w.walls[0].removal = Some(Removal::AtTime(0.1));
+    let mut sim = with_resting(w, dt);
+    run_to(&mut sim, 0.099);
+    assert_eq!(sim.world.bodies.rest[0], ASLEEP);
+    let z_rest = sim.world.bodies.position[0].z;
+    run_to(&mut sim, 0.2);
+    let removed = sim.world.walls[0].removed_at.expect("removed");
+    let t = sim.world.time - removed;
+    let drop = z_rest - sim.world.bodies.position[0].z;
+    assert!(
+        rel(drop, 0.5 * 9.81 * t * t) < 0.01,
+        "drop {drop} m in {t} s"
+    );
+}
+
+/// A floor that starts moving under a resting ball: a wall moving at 5 cm/s wakes what rests on
+/// it, and the ball rides up with the floor as it does without resting (walls.rs), its height
+/// gaining the floor's 5 mm over 0.1 s to within 1 %.
+#[test]
+fn a_moving_wall_wakes_the_resting_ball() {
+    let dt = 5e-6;
+    let mut w = balls(0.3);
+    add_sphere(
+        &mut w,
+        0,
+        DVec3::new(0.0, 0.0, 5e-3),
+        DVec3::ZERO,
+        DVec3::ZERO,
+    );
+    add_wall(&mut w, "lift", plane_geometry(DVec3::ZERO, DVec3::Z));
+    let mut sim = with_resting(w, dt);
+    run_to(&mut sim, 0.1);
+    assert_eq!(sim.world.bodies.rest[0], ASLEEP);
+    let z0 = sim.world.bodies.position[0].z;
+    sim.world.walls[0].velocity = DVec3::new(0.0, 0.0, 0.05);
+    run_to(&mut sim, 0.2);
+    let rise = sim.world.bodies.position[0].z - z0;
+    assert!(rel(rise, 0.005) < 0.01, "rose {rise} m");
+    assert_ne!(sim.world.bodies.rest[0], ASLEEP);
+}
+
+/// 600 spheres poured onto a floor, with resting: after 0.25 s most have come to rest and some
+/// were woken again by later arrivals, and every position, velocity and rest count is bitwise
+/// the same on 1, 2 and 3 threads (the wake flags are an OR, the rest counts per body).
+#[test]
+fn resting_results_do_not_depend_on_thread_count() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let r = 3e-3;
+            let mut w = world(
+                material("pellet", 1227.0, 7.333e7, 0.3),
+                material("steel", 7800.0, 2e11, 0.3),
+                interaction(0.62, 0.49, 0.02),
+                interaction(0.5, 0.2, 0.02),
+                &[r, 0.8 * r],
+                ContactModel::default(),
+                G,
+            );
+            let mut rng = Lcg(5);
+            for a in 0..10 {
+                for b in 0..10 {
+                    for c in 0..6 {
+                        let x = DVec3::new(a as f64, b as f64, c as f64 + 0.6) * 0.0065
+                            - DVec3::new(0.03, 0.03, 0.0)
+                            + DVec3::new(rng.next(), rng.next(), rng.next()) * 1e-4;
+                        let v = DVec3::new(rng.next() - 0.5, rng.next() - 0.5, 0.0) * 0.2;
+                        add_sphere(&mut w, (a + b + c) % 2, x, v, DVec3::ZERO);
+                    }
+                }
+            }
+            // An open-topped box: floor at z = 0 and four sides at ±36 mm.
+            add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
+            for n in [DVec3::X, DVec3::Y, -DVec3::X, -DVec3::Y] {
+                add_wall(&mut w, "side", plane_geometry(-n * 0.036, n));
+            }
+            let mut sim = simulation(w, 1e-5, 3e-4);
+            sim.settings.resting = Some(resting(1e-5));
+            let mut woken = 0;
+            let mut last = sim.world.bodies.rest.clone();
+            while sim.world.time < 0.25 {
+                sim.step().unwrap();
+                let b = &sim.world.bodies;
+                woken += (0..b.len())
+                    .filter(|&k| last[k] == ASLEEP && b.rest[k] != ASLEEP)
+                    .count();
+                last.clone_from(&b.rest);
+            }
+            let b = &sim.world.bodies;
+            let resting = b.rest.iter().filter(|&&r| r == ASLEEP).count();
+            let mut out: Vec<_> = (0..b.len())
+                .map(|k| (b.id[k], b.position[k], b.velocity[k], b.omega[k], b.rest[k]))
+                .collect();
+            out.sort_by_key(|e| e.0);
+            (out, resting, woken)
+        })
+    };
+    let (one, resting, woken) = run(1);
+    assert!(resting > 300, "only {resting} of 600 at rest");
+    assert!(woken > 0, "no body was woken");
+    for threads in [2, 3] {
+        let other = run(threads);
+        assert!(
+            one == other.0,
+            "results differ between 1 and {threads} threads"
+        );
+    }
+}
