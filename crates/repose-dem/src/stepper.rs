@@ -261,6 +261,22 @@ impl Simulation {
         }
     }
 
+    /// Takes wall `k` away now (an experiment's gate; a wall's own `removal` rule is run by the
+    /// stepper): it stops touching anything, the neighbour lists are rebuilt and, with resting
+    /// particles, every body wakes. An index out of range or a wall already gone changes nothing.
+    pub fn remove_wall(&mut self, k: usize) {
+        let time = self.world.time;
+        let Some(w) = self.world.walls.get_mut(k).filter(|w| w.active) else {
+            return;
+        };
+        w.active = false;
+        w.removed_at = Some(time);
+        self.neighbors.invalidate();
+        if self.settings.resting.is_some() {
+            resting::wake_all(&mut self.world);
+        }
+    }
+
     /// Advances one time step.
     pub fn step(&mut self) -> Result<(), Instability> {
         if !self.factories.is_empty() || !self.sinks.is_empty() {

@@ -194,10 +194,7 @@ pub fn run_from<E>(
         };
         if phase == 1 && progress.current.is_none() {
             // Open the outlet.
-            let gate = &mut sim.world.walls[phases.gate_wall];
-            gate.active = false;
-            gate.removed_at = Some(sim.world.time);
-            sim.neighbors.invalidate();
+            sim.remove_wall(phases.gate_wall);
         }
         type Done<'a> = dyn Fn(&Simulation) -> Option<PhaseEnd> + 'a;
         let (limit, done): (f64, &Done<'_>) = match phase {

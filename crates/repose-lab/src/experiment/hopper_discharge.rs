@@ -165,10 +165,7 @@ pub fn run_from<E>(
             let d = mean_diameter(sim);
             progress.values = vec![hopper_bulk_density(sim, h, d).unwrap_or(f64::NAN), d];
             progress.series = vec![[sim.world.time, mass_above(&sim.world, 0.0)]];
-            let gate = &mut sim.world.walls[h.gate_wall];
-            gate.active = false;
-            gate.removed_at = Some(sim.world.time);
-            sim.neighbors.invalidate();
+            sim.remove_wall(h.gate_wall);
         }
         let fill = |sim: &Simulation| {
             let inserted = sim.factories.iter().all(|f| f.is_done());

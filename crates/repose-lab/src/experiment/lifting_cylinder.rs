@@ -195,16 +195,11 @@ pub(crate) fn run_from<E>(
 /// Stops the cylinder at the end of the lift and, when it is clear of the particles, takes it
 /// away.
 fn take_away(sim: &mut Simulation, wall: usize, clear: bool) {
-    let time = sim.world.time;
     if let Some(w) = sim.world.walls.get_mut(wall) {
         w.velocity = DVec3::ZERO;
-        if clear {
-            w.active = false;
-            w.removed_at = Some(time);
-        }
     }
     if clear {
-        sim.neighbors.invalidate();
+        sim.remove_wall(wall);
     }
 }
 
