@@ -196,6 +196,15 @@ pub(crate) fn check_ranges(p: &Partial, out: &mut Problems<'_, '_>) {
             None,
         );
         if let Some(r) = &s.resting {
+            if p.measurements.iter().any(|(_, m)| m.wall_force.is_some()) {
+                out.warn(
+                    "simulation.resting",
+                    "with resting particles a wall's force carries the weight of the particles \
+                     resting on it as it was when they came to rest: load added on top of them \
+                     later does not reach the wall",
+                    Some("leave `resting` out where a wall_force measurement matters".to_string()),
+                );
+            }
             let wake = r.wake_speed.map(|w| ("wake_speed", w.si(), "> 0 (m/s)"));
             for (name, v, range) in [
                 ("speed", r.speed.si(), "> 0 (m/s)"),
@@ -376,6 +385,16 @@ pub(crate) fn check_ranges(p: &Partial, out: &mut Problems<'_, '_>) {
             }
             Some(Chosen::RotatingDrum(d)) => {
                 crate::experiment::rotating_drum::check_drum(d, p, out);
+                if p.simulation.as_ref().is_some_and(|s| s.resting.is_some()) {
+                    out.error(
+                        ErrorKind::InvalidValue,
+                        "simulation.resting",
+                        "resting particles cannot be used with [experiment.rotating_drum]: the \
+                         bed turns as a whole, and particles near the drum's axis, slow in the \
+                         lab frame, would rest as fixed pins in it",
+                        Some("take `resting` out of [simulation]".to_string()),
+                    );
+                }
             }
             Some(Chosen::HopperDischarge(h)) => {
                 crate::experiment::hopper::check_hopper(h, p, out);

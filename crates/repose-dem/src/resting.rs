@@ -16,17 +16,23 @@
 //!   evaluated (its spring and its force are those of the moment both came to rest, since neither
 //!   has moved); a resting sphere's contacts with still walls are not evaluated either, and keep
 //!   the force they last had, so the walls' reactions still carry the resting bodies' weight.
-//! - **Waking.** A resting body wakes when a touching awake sphere, or a touching moving wall,
-//!   moves faster than `wake_speed` relative to it at the contact (bounded above by
-//!   |Δv| + |ω_i|·r_i + |ω_j|·r_j of the two spheres). Taking a wall away and deleting a body
-//!   that touched others wake every body. A body that wakes starts from rest: the half kick of
-//!   its first step uses no force (the forces of its resting contacts were not evaluated in the
-//!   step it woke), so it loses the impulse of half a step of the push that woke it.
+//! - **Waking.** A resting body wakes when a contact with an awake sphere begins or ends (a load
+//!   put on it, a support gone), when a touching awake sphere moves faster than `wake_speed`
+//!   relative to it at the contact (bounded above by |Δv| + |ω_i|·r_i + |ω_j|·r_j of the two
+//!   spheres), and when a moving wall touches it. Taking a wall away, deleting a body that
+//!   touched others and [`Simulation::wake_all`](crate::stepper::Simulation::wake_all) wake
+//!   every body, with the forces recomputed before the next step. A body woken by a contact
+//!   starts from rest: the half kick of its first step uses no force (the forces of its resting
+//!   contacts were not evaluated in the step it woke), so it loses the impulse of half a step of
+//!   the push that woke it.
 //!
 //! What this does not see: a resting body pushed by an awake body slower than `wake_speed`
 //! acts on it as a fixed wall would, so creep slower than that stops where it reaches a resting
-//! body. The time a body needs to fall asleep (`steps`) keeps a body at the top of a bounce or
-//! one that is still being loaded from falling asleep early.
+//! body, and a load put on a resting body does not travel through it to what lies below (the
+//! walls' reactions keep what they carried when the bodies came to rest). The time a body
+//! needs to fall asleep (`steps`) keeps a body at the top of a bounce from falling asleep.
+//! Solid-body motion (a rotating drum's bed) is slow near the axis in the lab frame; the case
+//! crate refuses resting particles for the drum.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 

@@ -272,8 +272,17 @@ impl Simulation {
         w.active = false;
         w.removed_at = Some(time);
         self.neighbors.invalidate();
+        self.wake_all();
+    }
+
+    /// With resting particles, wakes every body, with its forces recomputed before the next
+    /// step (the resting contacts' forces were not evaluated); call it where something the
+    /// stepper cannot see changes what holds the particles (a wall set moving by hand). Without
+    /// resting particles it does nothing.
+    pub fn wake_all(&mut self) {
         if self.settings.resting.is_some() {
             resting::wake_all(&mut self.world);
+            self.forces_ready = false;
         }
     }
 
@@ -303,6 +312,12 @@ impl Simulation {
             // (they already include this state's increment).
             self.compute_contact_forces(0.0);
             self.forces_ready = true;
+            // Flags raised by this evaluation would be read after a spatial sort of this step
+            // has moved the bodies: every body it could wake is awake already (bodies_changed,
+            // wake_all).
+            for w in &self.wake {
+                w.store(false, std::sync::atomic::Ordering::Relaxed);
+            }
         }
         let dt = self.settings.time_step;
         let mut clock = Instant::now();
@@ -575,9 +590,7 @@ impl Simulation {
         }
         if removed {
             self.neighbors.invalidate();
-            if self.settings.resting.is_some() {
-                resting::wake_all(&mut self.world);
-            }
+            self.wake_all();
         }
     }
 
@@ -1124,6 +1137,9 @@ fn block_pair_forces<const RESTING: bool>(
                 None
             };
         }
+        // A contact that begins or ends between a resting and an awake sphere wakes the resting
+        // one (a load added, a support gone), as does a fast one.
+        let touched_before = RESTING && c.history != ContactHistory::default();
         match pair_contact(world, model, c, dt) {
             Some(p) => {
                 if RESTING && let Some(k) = resting_side {
@@ -1133,7 +1149,7 @@ fn block_pair_forces<const RESTING: bool>(
                         s.omega[i].length() * s.radius[i],
                         s.omega[j].length() * s.radius[j],
                     );
-                    if speed > waking.speed {
+                    if speed > waking.speed || !touched_before {
                         resting::mark(waking.wake, s.body[k]);
                     }
                 }
@@ -1149,11 +1165,18 @@ fn block_pair_forces<const RESTING: bool>(
                     worst = p.overlap / p.radius;
                 }
             }
-            None if j >= end => {
-                remote[slot] = SphereLoad::default();
-                slot += 1;
+            None => {
+                if RESTING
+                    && touched_before
+                    && let Some(k) = resting_side
+                {
+                    resting::mark(waking.wake, world.spheres.body[k]);
+                }
+                if j >= end {
+                    remote[slot] = SphereLoad::default();
+                    slot += 1;
+                }
             }
-            None => {}
         }
     }
     if let Some(l) = loads.get_mut(current - first) {

@@ -304,3 +304,25 @@ fn resting_results_do_not_depend_on_thread_count() {
         );
     }
 }
+
+/// A ball at rest on a resting ball on a floor that starts sinking at 2 mm/s, slower than the
+/// wake speed: the floor wakes the lower ball, which sinks with it, and the upper ball wakes as
+/// its contact with the moving support changes (here a head-on contact without a tangential
+/// spring, which reads as just begun) and follows (its drop within 5 % of the floor's 0.4 mm over 0.2 s,
+/// against none if it hung in the air where it came to rest).
+#[test]
+fn a_support_that_comes_away_wakes_what_rests_on_it() {
+    let dt = 5e-6;
+    let mut w = balls(0.3);
+    add_sphere(&mut w, 0, DVec3::new(0.0, 0.0, 5e-3), DVec3::ZERO, DVec3::ZERO);
+    add_sphere(&mut w, 0, DVec3::new(0.0, 0.0, 15e-3), DVec3::ZERO, DVec3::ZERO);
+    add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
+    let mut sim = with_resting(w, dt);
+    run_to(&mut sim, 0.2);
+    assert!(sim.world.bodies.rest.iter().all(|&r| r == ASLEEP));
+    let z_top = sim.world.bodies.position[1].z;
+    sim.world.walls[0].velocity = DVec3::new(0.0, 0.0, -0.002);
+    run_to(&mut sim, 0.4);
+    let drop = z_top - sim.world.bodies.position[1].z;
+    assert!(rel(drop, 0.0004) < 0.05, "the upper ball fell {drop} m");
+}

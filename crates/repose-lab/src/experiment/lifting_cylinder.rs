@@ -129,8 +129,10 @@ pub(crate) fn run_from<E>(
             && progress.current.is_none()
             && let Some(w) = sim.world.walls.get_mut(wall)
         {
-            // Start the lift (a checkpoint keeps the wall's velocity from here on).
+            // Start the lift (a checkpoint keeps the wall's velocity from here on); resting
+            // particles wake, as the cylinder no longer holds them.
             w.velocity = DVec3::new(0.0, 0.0, exp.lift_speed);
+            sim.wake_all();
         }
         type Done<'a> = dyn Fn(&Simulation) -> Option<PhaseEnd> + 'a;
         let (limit, done): (f64, &Done<'_>) = match phase {
