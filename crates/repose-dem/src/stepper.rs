@@ -687,6 +687,7 @@ impl Simulation {
     fn rebuild_neighbors(&mut self) -> Result<(), Instability> {
         crate::health::check_finite(&self.world)?;
         self.sort_if_due();
+        self.neighbors.carry_wall_forces = self.settings.resting.is_some();
         self.neighbors.rebuild(&self.world);
         if self.wall_forces.len() != self.world.walls.len() {
             self.wall_forces = vec![DVec3::ZERO; self.world.walls.len()];

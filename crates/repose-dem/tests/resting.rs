@@ -314,8 +314,20 @@ fn resting_results_do_not_depend_on_thread_count() {
 fn a_support_that_comes_away_wakes_what_rests_on_it() {
     let dt = 5e-6;
     let mut w = balls(0.3);
-    add_sphere(&mut w, 0, DVec3::new(0.0, 0.0, 5e-3), DVec3::ZERO, DVec3::ZERO);
-    add_sphere(&mut w, 0, DVec3::new(0.0, 0.0, 15e-3), DVec3::ZERO, DVec3::ZERO);
+    add_sphere(
+        &mut w,
+        0,
+        DVec3::new(0.0, 0.0, 5e-3),
+        DVec3::ZERO,
+        DVec3::ZERO,
+    );
+    add_sphere(
+        &mut w,
+        0,
+        DVec3::new(0.0, 0.0, 15e-3),
+        DVec3::ZERO,
+        DVec3::ZERO,
+    );
     add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
     let mut sim = with_resting(w, dt);
     run_to(&mut sim, 0.2);
