@@ -429,7 +429,8 @@ impl NeighborList {
         // every contact but those of resting spheres with still walls (crate::resting), whose
         // last force is what the wall's reaction sums. Only then: twice the bytes to sort made
         // the rebuild 10-15 % slower.
-        let mut old_forces: Vec<((u32, u32, u32), (DVec3, DVec3))> = Vec::new();
+        type WallKey = (u32, u32, u32);
+        let mut old_forces: Vec<(WallKey, (DVec3, DVec3))> = Vec::new();
         if self.carry_wall_forces {
             old_forces.extend(self.walls.iter().filter_map(|c| {
                 let k = now(c.sphere);

@@ -60,6 +60,17 @@ pub fn report(case: &Case) -> String {
             n => format!("spatial sort every {n} steps"),
         }
     );
+    if let Some(r) = &case.settings.resting {
+        let _ = writeln!(
+            out,
+            "  resting particles: at rest after {} steps ({:.4} s) slower than {:.4} m/s, woken \
+             above {:.4} m/s (docs/case-file.md, \"Resting particles\")",
+            r.steps,
+            f64::from(r.steps) * case.settings.time_step,
+            r.speed,
+            r.wake_speed
+        );
+    }
     let m = crate::run::model_summary(&w.model);
     let _ = writeln!(
         out,
