@@ -214,17 +214,32 @@ fn a_factory_run_stopped_and_resumed_matches_the_uninterrupted_run_bit_for_bit()
 /// in the settling.
 #[test]
 fn a_funnel_test_stopped_in_each_phase_and_resumed_matches_the_uninterrupted_run() {
-    let dir = temp("funnel");
+    funnel_in_stretches("funnel", "");
+}
+
+/// The same with resting particles: the rest counts, the resting flags and the wall contacts'
+/// kept forces travel in the checkpoint, and the wake flags are cleared within each step.
+#[test]
+fn a_funnel_test_with_resting_particles_resumes_bit_for_bit() {
+    funnel_in_stretches("funnel-resting", "resting = {}\n");
+}
+
+/// The small funnel test with 40 pellets and `simulation` lines `extra`, run whole and in
+/// stretches (stops in the fill, the discharge and the settle; 3, then 1 thread).
+fn funnel_in_stretches(tag: &str, extra: &str) {
+    let dir = temp(tag);
     let text = fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/tests/cases/funnel-small.toml"
     ))
     .unwrap()
     .replace("count = 300\n", "count = 40\n")
+    .replace("\nseed = 1\n", &format!("\nseed = 1\n{extra}"))
     .replace(
         "vtk = { every = \"0.1 s\" }",
         "vtk = { every = \"0.1 s\" }\nstates = { every = \"0.05 s\" }",
     );
+    assert!(extra.is_empty() || text.contains(extra));
     let case = write_case(&dir, "funnel", &text);
     let whole = dir.join("whole");
     execute(load(&case), &options(&whole, 2)).unwrap();
