@@ -1130,15 +1130,8 @@ pub(crate) fn build(
             check_every: CHECK_EVERY,
             sort_every: file.simulation.sort_every,
             resting: file.simulation.resting.map(|r| {
-                let speed = r.speed.si();
-                Resting {
-                    speed,
-                    // At least one step; `after` is checked > 0.
-                    steps: (r.after.si() / time_step)
-                        .ceil()
-                        .clamp(1.0, f64::from(u32::MAX - 1)) as u32,
-                    wake_speed: r.wake_speed.map_or(2.0 * speed, |w| w.si()),
-                }
+                let wake = r.wake_speed.map(|w| w.si());
+                Resting::new(r.speed.si(), r.after.si(), wake, time_step)
             }),
         },
         duration: file.simulation.duration.si(),

@@ -245,10 +245,10 @@ pub struct RestingSpec {
 }
 
 fn default_resting_speed() -> Velocity {
-    Velocity::new(0.005)
+    Velocity::new(repose_dem::resting::DEFAULT_SPEED)
 }
 fn default_resting_after() -> Time {
-    Time::new(0.02)
+    Time::new(repose_dem::resting::DEFAULT_AFTER)
 }
 
 fn default_time_step_fraction() -> f64 {

@@ -454,15 +454,15 @@ impl NeighborList {
         }
         // Wall contacts are sorted by sphere but not always by feature within one: a search.
         self.build_walls(world);
-        for c in self.walls.iter_mut().filter(|_| !old_forces.is_empty()) {
-            if let Ok(k) = old_forces.binary_search_by_key(&(c.sphere, c.wall, c.feature), |e| e.0)
+        for c in &mut self.walls {
+            let key = (c.sphere, c.wall, c.feature);
+            if let Ok(k) = old_walls.binary_search_by_key(&key, |e| e.0) {
+                c.history = old_walls[k].1;
+            }
+            if self.carry_wall_forces
+                && let Ok(k) = old_forces.binary_search_by_key(&key, |e| e.0)
             {
                 (c.force, c.torque) = old_forces[k].1;
-            }
-        }
-        for c in &mut self.walls {
-            if let Ok(k) = old_walls.binary_search_by_key(&(c.sphere, c.wall, c.feature), |e| e.0) {
-                c.history = old_walls[k].1;
             }
         }
 

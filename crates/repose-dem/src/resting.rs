@@ -44,6 +44,13 @@ use crate::world::World;
 /// The value of a body's `rest` while it rests.
 pub const ASLEEP: u32 = u32::MAX;
 
+/// The case file's `resting = {}`: a body rests after 5 mm/s ...
+pub const DEFAULT_SPEED: f64 = 0.005;
+/// ... for 20 ms ...
+pub const DEFAULT_AFTER: f64 = 0.02;
+/// ... and wakes at twice its resting speed.
+pub const DEFAULT_WAKE_FACTOR: f64 = 2.0;
+
 /// When bodies come to rest and what wakes them.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Resting {
@@ -58,16 +65,14 @@ pub struct Resting {
 }
 
 impl Resting {
-    /// Why these settings cannot be used, if they cannot: each value finite and positive.
-    pub fn problem(&self) -> Option<&'static str> {
-        if !(self.speed.is_finite() && self.speed > 0.0) {
-            Some("the resting speed must be finite and > 0")
-        } else if !(self.wake_speed.is_finite() && self.wake_speed > 0.0) {
-            Some("the wake speed must be finite and > 0")
-        } else if self.steps == 0 {
-            Some("the time to come to rest must be at least one step")
-        } else {
-            None
+    /// Resting after `speed` [m/s] for `after` [s] at time step `dt` [s] (at least one step),
+    /// woken above `wake_speed` [m/s] or, without one, [`DEFAULT_WAKE_FACTOR`] × `speed`. The
+    /// values are the case file's, checked > 0 there.
+    pub fn new(speed: f64, after: f64, wake_speed: Option<f64>, dt: f64) -> Self {
+        Self {
+            speed,
+            steps: (after / dt).ceil().clamp(1.0, f64::from(ASLEEP - 1)) as u32,
+            wake_speed: wake_speed.unwrap_or(DEFAULT_WAKE_FACTOR * speed),
         }
     }
 }
@@ -79,18 +84,10 @@ pub fn contact_speed(dv: DVec3, spin_i: f64, spin_j: f64) -> f64 {
     dv.length() + spin_i + spin_j
 }
 
-/// The radius of each shape's bounding sphere about its centre of mass [m].
+/// Each shape's [`Shape::bounding_radius`](crate::shape::Shape::bounding_radius), the lever of
+/// a body's rim speed [m].
 pub fn bound_radii(world: &World) -> Vec<f64> {
-    world
-        .shapes
-        .iter()
-        .map(|s| {
-            s.spheres
-                .iter()
-                .map(|(c, r)| c.length() + r)
-                .fold(0.0, f64::max)
-        })
-        .collect()
+    world.shapes.iter().map(|s| s.bounding_radius()).collect()
 }
 
 /// Puts every body to rest's count back to zero and wakes the resting ones (a wall was taken
@@ -105,9 +102,14 @@ pub fn wake_all(world: &mut World) {
 /// woken body leaves with zero velocity, spin, angular momentum, force and torque, so the next
 /// half steps leave it where it is. Keeps the spheres' `asleep` flags with their bodies. `wake`
 /// holds one flag per body and is cleared.
-pub fn settle(world: &mut World, settings: &Resting, bound: &[f64], wake: &[AtomicBool]) {
+pub fn settle(
+    world: &mut World,
+    settings: &Resting,
+    bound: &[f64],
+    wake: &[AtomicBool],
+    per_task: usize,
+) {
     let b = &mut world.bodies;
-    let per_task = (b.len() / rayon::current_num_threads().max(1)).clamp(128, 1024);
     let speed2 = settings.speed * settings.speed;
     let changed = (
         b.rest.par_iter_mut(),

@@ -256,9 +256,7 @@ impl Simulation {
     pub fn bodies_changed(&mut self) {
         self.neighbors.invalidate();
         self.forces_ready = false;
-        if self.settings.resting.is_some() {
-            resting::wake_all(&mut self.world);
-        }
+        self.wake_all();
     }
 
     /// Takes wall `k` away now (an experiment's gate; a wall's own `removal` rule is run by the
@@ -350,7 +348,8 @@ impl Simulation {
         lap(&mut times.reduce);
         self.integrate_second_half(dt);
         if let Some(r) = &self.settings.resting {
-            resting::settle(&mut self.world, r, &self.bound_radii, &self.wake);
+            let per_task = min_len(self.world.bodies.len(), INTEGRATION_CHUNK);
+            resting::settle(&mut self.world, r, &self.bound_radii, &self.wake, per_task);
         }
         lap(&mut times.integrate);
         self.world.step += 1;
@@ -561,7 +560,6 @@ impl Simulation {
     fn remove_walls(&mut self) {
         let t = self.world.time;
         let mut ke_per_mass = None;
-        let mut removed = false;
         for k in 0..self.world.walls.len() {
             let w = &self.world.walls[k];
             if !w.active {
@@ -582,15 +580,8 @@ impl Simulation {
                 }
             };
             if due {
-                let w = &mut self.world.walls[k];
-                w.active = false;
-                w.removed_at = Some(t);
-                removed = true;
+                self.remove_wall(k);
             }
-        }
-        if removed {
-            self.neighbors.invalidate();
-            self.wake_all();
         }
     }
 

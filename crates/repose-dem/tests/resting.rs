@@ -5,38 +5,26 @@
 
 mod common;
 use common::*;
-use repose_dem::contact::{ContactModel, Rolling};
+use repose_dem::contact::ContactModel;
 use repose_dem::glam::DVec3;
-use repose_dem::resting::{ASLEEP, Resting};
+use repose_dem::resting::{ASLEEP, DEFAULT_AFTER, DEFAULT_SPEED, Resting};
 use repose_dem::stepper::Simulation;
 use repose_dem::walls::{Disk, WallGeometry};
 use repose_dem::world::{Removal, World};
 
 const G: DVec3 = DVec3::new(0.0, 0.0, -9.81);
 
-/// Balls of 5 mm radius (1000 kg/m³, 10 MPa) over steel, no rolling friction.
-fn balls(mu: f64) -> World {
-    world(
-        material("ball", 1000.0, 1e7, 0.3),
-        material("steel", 7800.0, 2e11, 0.3),
-        interaction(0.5, mu, 0.0),
-        interaction(0.5, mu, 0.0),
-        &[5e-3],
-        ContactModel {
-            rolling: Rolling::None,
-            ..ContactModel::default()
-        },
-        G,
-    )
+/// The case file's `resting = {}` at time step `dt`: 5 mm/s for 20 ms, woken at 10 mm/s.
+fn resting(dt: f64) -> Resting {
+    Resting::new(DEFAULT_SPEED, DEFAULT_AFTER, None, dt)
 }
 
-/// The defaults of the case file's `resting = {}`: 5 mm/s for 20 ms, woken at 10 mm/s.
-fn resting(dt: f64) -> Resting {
-    Resting {
-        speed: 0.005,
-        steps: (0.02 / dt).ceil() as u32,
-        wake_speed: 0.01,
-    }
+/// A ball of [`ball_world`] (5 mm, sliding friction 0.3) held at `z` above a floor at z = 0.
+fn ball_on_floor(z: f64) -> World {
+    let mut w = ball_world(G, 0.3);
+    add_ball(&mut w, z);
+    add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
+    w
 }
 
 fn with_resting(w: World, dt: f64) -> Simulation {
@@ -52,22 +40,17 @@ fn run_to(sim: &mut Simulation, t: f64) {
 }
 
 /// A ball dropped 2 mm onto a floor bounces, settles and comes to rest. Resting, it does not move
-/// (its position the same bits over 0.1 s), and the floor's reaction is still its weight: Hertz
-/// contact at static equilibrium carries m·g; the force stored when it came to rest differs from
-/// m·g only by the dashpot's part at under 5 mm/s, about 2 % here (c·v with c ≈ 2ζ√(k m)).
+/// (its position the same bits over 0.1 s), and the floor's reaction is still its weight, as is
+/// the resting height the awake run's. How close: below 5 mm/s the ball rides the Hertz contact's
+/// damped oscillation (k ≈ 2,650 N/m at the static overlap of 2.9 µm, a period of 2.8 ms, the
+/// amplitude a quarter per period at restitution 0.5), so the 20 ms it must stay that slow are
+/// seven periods, and it comes to rest within 0.25⁷ ≈ 6e-5 of an oscillation of 5 mm/s: about
+/// 7e-5 of its weight in force and 1.3e-10 m in height. The bounds below are 1e-4 and 1 nm
+/// (measured: 1.9e-5 and 1.6e-11 m).
 #[test]
 fn a_ball_on_a_floor_comes_to_rest_and_the_floor_still_carries_it() {
     let dt = 5e-6;
-    let mut w = balls(0.3);
-    add_sphere(
-        &mut w,
-        0,
-        DVec3::new(0.0, 0.0, 7e-3),
-        DVec3::ZERO,
-        DVec3::ZERO,
-    );
-    add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
-    let mut sim = with_resting(w, dt);
+    let mut sim = with_resting(ball_on_floor(7e-3), dt);
     run_to(&mut sim, 0.3);
     assert_eq!(
         sim.world.bodies.rest[0], ASLEEP,
@@ -84,53 +67,28 @@ fn a_ball_on_a_floor_comes_to_rest_and_the_floor_still_carries_it() {
     );
     let reaction = sim.wall_forces[0];
     assert!(
-        rel(reaction.z, -weight) < 0.02 && reaction.x == 0.0 && reaction.y == 0.0,
+        rel(reaction.z, -weight) < 1e-4 && reaction.x == 0.0 && reaction.y == 0.0,
         "floor reaction {reaction} against the weight {weight} N"
     );
-    // The same ball without resting settles at the same height (its overlap to a micrometre).
-    let mut w = balls(0.3);
-    add_sphere(
-        &mut w,
-        0,
-        DVec3::new(0.0, 0.0, 7e-3),
-        DVec3::ZERO,
-        DVec3::ZERO,
-    );
-    add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
-    let mut awake = simulation(w, dt, 5e-4);
+    // The same ball without resting settles at the same height.
+    let mut awake = simulation(ball_on_floor(7e-3), dt, 5e-4);
     run_to(&mut awake, 0.4);
     let dz = (awake.world.bodies.position[0].z - at_rest.z).abs();
-    assert!(dz < 1e-6, "rests {dz} m from where it settles awake");
+    assert!(dz < 1e-9, "rests {dz} m from where it settles awake");
 }
 
 /// A ball dropped 10 mm onto a resting ball wakes it (the touch at about 0.4 m/s is far above
 /// the wake speed): the lower ball, pressed into the floor, moves, and the upper one rebounds as
-/// it does without resting. Its rebound speed, which the lost half kick of the woken ball (one
-/// step of 5 µs out of a contact of about 400 µs) barely changes, is within 2 % of the awake run.
+/// it does without resting. The woken ball loses the half kick of its first step, 2.5 µs of a
+/// Hertz impact of about 830 µs at 0.44 m/s (t_c = 2.87 (m*²/(R* E*² v))^(1/5)), 0.3 % of the
+/// push; the upper ball's rebound speed is within 1 % of the awake run's (measured: 0.1 %).
 #[test]
 fn a_ball_dropped_onto_a_resting_ball_wakes_it() {
     let dt = 5e-6;
-    let build = || {
-        let mut w = balls(0.3);
-        add_sphere(
-            &mut w,
-            0,
-            DVec3::new(0.0, 0.0, 5e-3),
-            DVec3::ZERO,
-            DVec3::ZERO,
-        );
-        add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
-        w
-    };
+    let build = || ball_on_floor(5e-3);
     let drop = |sim: &mut Simulation| {
         let z = sim.world.bodies.position[0].z + 0.02;
-        add_sphere(
-            &mut sim.world,
-            0,
-            DVec3::new(0.0, 0.0, z),
-            DVec3::ZERO,
-            DVec3::ZERO,
-        );
+        add_ball(&mut sim.world, z);
         sim.bodies_changed();
     };
     let mut rest = with_resting(build(), dt);
@@ -168,26 +126,21 @@ fn a_ball_dropped_onto_a_resting_ball_wakes_it() {
         rebound[1]
     );
     assert!(
-        rel(rebound[0], rebound[1]) < 0.02,
+        rel(rebound[0], rebound[1]) < 0.01,
         "rebound {} m/s with resting, {} m/s without",
         rebound[0],
         rebound[1]
     );
 }
 
-/// A ball at rest on a gate falls when the gate is taken away, as it does without resting
-/// (walls.rs: the drop ½g(t − t_r)² within 1 %): a removed wall wakes every body.
+/// A ball at rest on a gate falls when the gate is taken away: a removed wall wakes every body.
+/// Velocity Verlet is exact for a constant force, so the drop is ½g(t − t_r)² to rounding, with
+/// the ball's 2.9 µm overlap released in the first steps (measured: 4e-13; bound 1e-6, 11 nm).
 #[test]
 fn a_removed_gate_wakes_the_resting_ball() {
     let dt = 5e-6;
-    let mut w = balls(0.3);
-    add_sphere(
-        &mut w,
-        0,
-        DVec3::new(0.0, 0.0, 5e-3),
-        DVec3::ZERO,
-        DVec3::ZERO,
-    );
+    let mut w = ball_world(G, 0.3);
+    add_ball(&mut w, 5e-3);
     add_wall(
         &mut w,
         "gate",
@@ -203,34 +156,26 @@ fn a_removed_gate_wakes_the_resting_ball() {
     let t = sim.world.time - removed;
     let drop = z_rest - sim.world.bodies.position[0].z;
     assert!(
-        rel(drop, 0.5 * 9.81 * t * t) < 0.01,
+        rel(drop, 0.5 * 9.81 * t * t) < 1e-6,
         "drop {drop} m in {t} s"
     );
 }
 
 /// A floor that starts moving under a resting ball: a wall moving at 5 cm/s wakes what rests on
-/// it, and the ball rides up with the floor as it does without resting (walls.rs), its height
-/// gaining the floor's 5 mm over 0.1 s to within 1 %.
+/// it, and the ball rides up with the floor as it does without resting (walls.rs). Its height
+/// gains the floor's 5 mm over 0.1 s; the overlap, 2.9 µm at rest, settles back in a few contact
+/// periods of 2.8 ms, so the rise is 5 mm to within 1e-6 (5 nm; measured 1.3e-8).
 #[test]
 fn a_moving_wall_wakes_the_resting_ball() {
     let dt = 5e-6;
-    let mut w = balls(0.3);
-    add_sphere(
-        &mut w,
-        0,
-        DVec3::new(0.0, 0.0, 5e-3),
-        DVec3::ZERO,
-        DVec3::ZERO,
-    );
-    add_wall(&mut w, "lift", plane_geometry(DVec3::ZERO, DVec3::Z));
-    let mut sim = with_resting(w, dt);
+    let mut sim = with_resting(ball_on_floor(5e-3), dt);
     run_to(&mut sim, 0.1);
     assert_eq!(sim.world.bodies.rest[0], ASLEEP);
     let z0 = sim.world.bodies.position[0].z;
     sim.world.walls[0].velocity = DVec3::new(0.0, 0.0, 0.05);
     run_to(&mut sim, 0.2);
     let rise = sim.world.bodies.position[0].z - z0;
-    assert!(rel(rise, 0.005) < 0.01, "rose {rise} m");
+    assert!(rel(rise, 0.005) < 1e-6, "rose {rise} m");
     assert_ne!(sim.world.bodies.rest[0], ASLEEP);
 }
 
@@ -308,26 +253,15 @@ fn resting_results_do_not_depend_on_thread_count() {
 /// A ball at rest on a resting ball on a floor that starts sinking at 2 mm/s, slower than the
 /// wake speed: the floor wakes the lower ball, which sinks with it, and the upper ball wakes as
 /// its contact with the moving support changes (here a head-on contact without a tangential
-/// spring, which reads as just begun) and follows (its drop within 5 % of the floor's 0.4 mm over 0.2 s,
-/// against none if it hung in the air where it came to rest).
+/// spring, which reads as just begun) and follows. Its drop is the floor's 0.4 mm over 0.2 s to
+/// within 1e-3 (0.4 µm, a seventh of one contact's 2.9 µm overlap; it rests and wakes again on
+/// the way, measured 4e-5), against none if it hung in the air where it came to rest.
 #[test]
 fn a_support_that_comes_away_wakes_what_rests_on_it() {
     let dt = 5e-6;
-    let mut w = balls(0.3);
-    add_sphere(
-        &mut w,
-        0,
-        DVec3::new(0.0, 0.0, 5e-3),
-        DVec3::ZERO,
-        DVec3::ZERO,
-    );
-    add_sphere(
-        &mut w,
-        0,
-        DVec3::new(0.0, 0.0, 15e-3),
-        DVec3::ZERO,
-        DVec3::ZERO,
-    );
+    let mut w = ball_world(G, 0.3);
+    add_ball(&mut w, 5e-3);
+    add_ball(&mut w, 15e-3);
     add_wall(&mut w, "floor", plane_geometry(DVec3::ZERO, DVec3::Z));
     let mut sim = with_resting(w, dt);
     run_to(&mut sim, 0.2);
@@ -336,5 +270,5 @@ fn a_support_that_comes_away_wakes_what_rests_on_it() {
     sim.world.walls[0].velocity = DVec3::new(0.0, 0.0, -0.002);
     run_to(&mut sim, 0.4);
     let drop = z_top - sim.world.bodies.position[1].z;
-    assert!(rel(drop, 0.0004) < 0.05, "the upper ball fell {drop} m");
+    assert!(rel(drop, 0.0004) < 1e-3, "the upper ball fell {drop} m");
 }

@@ -3,31 +3,13 @@
 
 mod common;
 use common::*;
-use repose_dem::contact::{ContactModel, Rolling};
 use repose_dem::glam::DVec3;
 use repose_dem::walls::{Disk, TriMesh, WallGeometry};
 use repose_dem::world::{Removal, World};
 
 fn one_ball(gravity: DVec3, mu: f64) -> World {
-    let mut w = world(
-        material("ball", 1000.0, 1e7, 0.3),
-        material("steel", 7800.0, 2e11, 0.3),
-        interaction(0.5, mu, 0.0),
-        interaction(0.5, mu, 0.0),
-        &[5e-3],
-        ContactModel {
-            rolling: Rolling::None,
-            ..ContactModel::default()
-        },
-        gravity,
-    );
-    add_sphere(
-        &mut w,
-        0,
-        DVec3::new(0.0, 0.0, 5e-3),
-        DVec3::ZERO,
-        DVec3::ZERO,
-    );
+    let mut w = ball_world(gravity, mu);
+    add_ball(&mut w, 5e-3);
     w
 }
 

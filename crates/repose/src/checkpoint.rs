@@ -1,7 +1,8 @@
 //! Checkpoints: the whole state of a run in one file, to continue it later with
 //! `repose run --resume` and the same bits as a run that was never stopped.
 //!
-//! Format version 2 (version 1 lacked the resting columns) (docs/case-file.md, "Checkpoints"), all integers little-endian:
+//! Format version 2 (docs/case-file.md, "Checkpoints"; version 1 had no resting columns), all
+//! integers little-endian:
 //!
 //! | bytes | content |
 //! |---|---|

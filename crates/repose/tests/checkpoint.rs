@@ -218,16 +218,25 @@ fn a_funnel_test_stopped_in_each_phase_and_resumed_matches_the_uninterrupted_run
 }
 
 /// The same with resting particles: the rest counts, the resting flags and the wall contacts'
-/// kept forces travel in the checkpoint, and the wake flags are cleared within each step.
+/// kept forces travel in the checkpoint, and the wake flags are cleared within each step. The
+/// run's states differ from the run without resting, so particles did come to rest in it.
 #[test]
 fn a_funnel_test_with_resting_particles_resumes_bit_for_bit() {
-    funnel_in_stretches("funnel-resting", "resting = {}\n");
+    let resting = funnel_in_stretches("funnel-resting", "resting = {}\n");
+    let dir = temp("funnel-awake");
+    let case = write_case(&dir, "funnel", &small_funnel(""));
+    let awake = dir.join("whole");
+    execute(load(&case), &options(&awake, 2)).unwrap();
+    let states = |d: &Path| fs::read(d.join("states.csv")).unwrap();
+    assert!(
+        states(&resting) != states(&awake),
+        "resting = {{}} changed nothing: no particle came to rest"
+    );
 }
 
-/// The small funnel test with 40 pellets and `simulation` lines `extra`, run whole and in
-/// stretches (stops in the fill, the discharge and the settle; 3, then 1 thread).
-fn funnel_in_stretches(tag: &str, extra: &str) {
-    let dir = temp(tag);
+/// The small funnel test with 40 pellets, states every 0.05 s and the `simulation` lines
+/// `extra`.
+fn small_funnel(extra: &str) -> String {
     let text = fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/tests/cases/funnel-small.toml"
@@ -240,7 +249,14 @@ fn funnel_in_stretches(tag: &str, extra: &str) {
         "vtk = { every = \"0.1 s\" }\nstates = { every = \"0.05 s\" }",
     );
     assert!(extra.is_empty() || text.contains(extra));
-    let case = write_case(&dir, "funnel", &text);
+    text
+}
+
+/// [`small_funnel`] run whole and in stretches (stops in the fill, the discharge and the settle;
+/// 3, then 1 thread), with the same outputs; returns the whole run's folder.
+fn funnel_in_stretches(tag: &str, extra: &str) -> PathBuf {
+    let dir = temp(tag);
+    let case = write_case(&dir, "funnel", &small_funnel(extra));
     let whole = dir.join("whole");
     execute(load(&case), &options(&whole, 2)).unwrap();
     let s = json(&whole.join("summary.json"));
@@ -255,6 +271,7 @@ fn funnel_in_stretches(tag: &str, extra: &str) {
     let stretched = dir.join("stretched");
     run_in_stretches(&case, &stretched, &stops, &[3, 1]);
     assert_same_outputs(&whole, &stretched);
+    whole
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! Small builders shared by the validation tests (no case files: the engine is tested alone).
 #![allow(dead_code)]
 
-use repose_dem::contact::ContactModel;
+use repose_dem::contact::{ContactModel, Rolling};
 use repose_dem::glam::{DQuat, DVec3};
 use repose_dem::ids::{MaterialId, ShapeId};
 use repose_dem::material::{Interaction, Material, PairTable};
@@ -116,4 +116,26 @@ impl Lcg {
             .wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
+}
+
+/// Balls of 5 mm radius (1000 kg/m³, 10 MPa, restitution 0.5, sliding friction `mu` with each
+/// other and with steel) without rolling friction, and no body yet: add them with [`add_ball`].
+pub fn ball_world(gravity: DVec3, mu: f64) -> World {
+    world(
+        material("ball", 1000.0, 1e7, 0.3),
+        material("steel", 7800.0, 2e11, 0.3),
+        interaction(0.5, mu, 0.0),
+        interaction(0.5, mu, 0.0),
+        &[5e-3],
+        ContactModel {
+            rolling: Rolling::None,
+            ..ContactModel::default()
+        },
+        gravity,
+    )
+}
+
+/// A ball of [`ball_world`] at rest with its centre at height `z` [m] above the origin.
+pub fn add_ball(w: &mut World, z: f64) -> usize {
+    add_sphere(w, 0, DVec3::new(0.0, 0.0, z), DVec3::ZERO, DVec3::ZERO)
 }
