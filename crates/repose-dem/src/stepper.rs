@@ -21,10 +21,10 @@ use crate::contact::{self, ContactHistory, ContactInput, ContactModel, Rolling, 
 use crate::factory::{Factory, FactoryError};
 use crate::health::Instability;
 use crate::integrate::{self, Symmetry};
-use crate::neighbors::{self, NeighborList, PairContact, SphereLoad};
+use crate::neighbors::{self, NeighborList, PairContact, SphereLoad, WallContact};
 use crate::resting::{self, ASLEEP, Resting};
 use crate::sink::Sink;
-use crate::walls::{WallFrame, WallTouch};
+use crate::walls::{WallFrame, WallGeometry, WallTouch};
 use crate::world::{Removal, World};
 
 /// Most wall touches of one sphere that are told apart (more are rare: a sphere in a corner
@@ -775,6 +775,56 @@ impl Simulation {
         let frames = &self.wall_frames;
         let resting = self.settings.resting.is_some();
         let wake = &self.wake;
+        // The contact law of one touching wall contact of sphere `i`: its force, torque and
+        // history; the overlap over the radius back.
+        let law = |i: usize, c: &mut WallContact, t: WallTouch, asleep: bool| -> f64 {
+            let (x, r) = (s.position[i], s.radius[i]);
+            let wall = &walls[c.wall as usize];
+            let frame = &frames[c.wall as usize];
+            let m = s.contact_mass[i];
+            // The touch is in the wall's frame: its normal back into the world.
+            let normal = frame.direction_to_world(t.normal);
+            let lever_c = -normal * (r - 0.5 * t.overlap);
+            // The wall's velocity and spin at the contact point (v + ω × r).
+            let omega_wall = frame.angular_velocity();
+            let input = ContactInput {
+                overlap: t.overlap,
+                normal,
+                effective_radius: r,
+                effective_mass: m,
+                relative_velocity: s.velocity[i] + s.omega[i].cross(lever_c)
+                    - frame.velocity_at(x + lever_c),
+                omega_i: s.omega[i],
+                omega_j: omega_wall,
+                omega_unit_i: s.omega_unit[i],
+                omega_unit_j: contact::constant_torque::unit_or_zero(omega_wall),
+                lever_i: lever(
+                    model.rolling_lever,
+                    s.arm[i],
+                    lever_c,
+                    r - 0.5 * t.overlap,
+                    r,
+                    r,
+                ),
+                lever_j: 0.0,
+                rolling_inertia: 1.4 * m * r * r,
+                wall: true,
+                dt,
+            };
+            let props = world.pairs.get(s.material[i], wall.material.0);
+            let res = contact::evaluate(&model, props, &input, &mut c.history);
+            c.force = res.force;
+            c.torque = lever_c.cross(res.force) + res.rolling_torque_i;
+            if asleep && !frame.is_still() {
+                resting::mark(wake, s.body[i]);
+            }
+            t.overlap / r
+        };
+        let clear = |c: &mut WallContact| {
+            c.history = Default::default();
+            c.force = DVec3::ZERO;
+            c.torque = DVec3::ZERO;
+        };
         let max_wall = self
             .neighbors
             .walls
@@ -793,6 +843,34 @@ impl Simulation {
                     })
                 {
                     return 0.0;
+                }
+                let mut worst = 0.0f64;
+                // Without a mesh, each wall is one feature and one entry of the group, and two
+                // touches of different walls are never the same contact: every touch is kept (up
+                // to the most told apart, the first in order), with no merging, in one pass, as
+                // the general path below would keep them.
+                if group
+                    .iter()
+                    .all(|c| !matches!(walls[c.wall as usize].geometry, WallGeometry::Mesh(_)))
+                {
+                    let mut n_kept = 0usize;
+                    for c in group.iter_mut() {
+                        let wall = &walls[c.wall as usize];
+                        let touch = if wall.active && n_kept < MAX_WALL_TOUCHES {
+                            let local = frames[c.wall as usize].to_local(x);
+                            wall.geometry.touch(c.feature, local, r)
+                        } else {
+                            None
+                        };
+                        match touch {
+                            Some(t) => {
+                                n_kept += 1;
+                                worst = worst.max(law(i, c, t, asleep));
+                            }
+                            None => clear(c),
+                        }
+                    }
+                    return worst;
                 }
                 // Touches of this sphere; of those that are one physical contact with one smooth
                 // surface (a sphere on the shared edge of two triangles), only the deepest is kept
@@ -828,59 +906,17 @@ impl Simulation {
                         kept.push(best);
                     }
                 }
-                let mut worst = 0.0f64;
                 let mut next_kept = 0usize;
                 let n_kept = kept.len();
                 kept.sort_unstable_by_key(|e| e.0);
                 for (k, c) in group.iter_mut().enumerate() {
                     if next_kept >= n_kept || kept[next_kept].0 != k {
-                        c.history = Default::default();
-                        c.force = DVec3::ZERO;
-                        c.torque = DVec3::ZERO;
+                        clear(c);
                         continue;
                     }
                     let t = kept[next_kept].1;
                     next_kept += 1;
-                    let wall = &walls[c.wall as usize];
-                    let frame = &frames[c.wall as usize];
-                    let m = s.contact_mass[i];
-                    // The touch is in the wall's frame: its normal back into the world.
-                    let normal = frame.direction_to_world(t.normal);
-                    let lever_c = -normal * (r - 0.5 * t.overlap);
-                    // The wall's velocity and spin at the contact point (v + ω × r).
-                    let omega_wall = frame.angular_velocity();
-                    let input = ContactInput {
-                        overlap: t.overlap,
-                        normal,
-                        effective_radius: r,
-                        effective_mass: m,
-                        relative_velocity: s.velocity[i] + s.omega[i].cross(lever_c)
-                            - frame.velocity_at(x + lever_c),
-                        omega_i: s.omega[i],
-                        omega_j: omega_wall,
-                        omega_unit_i: s.omega_unit[i],
-                        omega_unit_j: contact::constant_torque::unit_or_zero(omega_wall),
-                        lever_i: lever(
-                            model.rolling_lever,
-                            s.arm[i],
-                            lever_c,
-                            r - 0.5 * t.overlap,
-                            r,
-                            r,
-                        ),
-                        lever_j: 0.0,
-                        rolling_inertia: 1.4 * m * r * r,
-                        wall: true,
-                        dt,
-                    };
-                    let props = world.pairs.get(s.material[i], wall.material.0);
-                    let res = contact::evaluate(&model, props, &input, &mut c.history);
-                    c.force = res.force;
-                    c.torque = lever_c.cross(res.force) + res.rolling_torque_i;
-                    worst = worst.max(t.overlap / r);
-                    if asleep && !frame.is_still() {
-                        resting::mark(wake, s.body[i]);
-                    }
+                    worst = worst.max(law(i, c, t, asleep));
                 }
                 worst
             })

@@ -164,6 +164,7 @@ impl Revolution {
     /// The contact of a sphere, with the arithmetic of [`Revolution::closest`]; the point and
     /// normal are made only when the sphere touches, and a rim whose distance is at least the
     /// radius in one coordinate is refused before its `hypot` (which is never below either).
+    #[inline(always)]
     pub fn touch(&self, centre: DVec3, radius: f64) -> Option<WallTouch> {
         let q = self.query(centre);
         if let Region::Rim {

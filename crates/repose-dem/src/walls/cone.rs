@@ -92,6 +92,7 @@ impl Cone {
     }
 
     /// The contact of a sphere (`centre` [m], `radius` [m]) with the cone, if they overlap.
+    #[inline(always)]
     pub fn touch(&self, centre: DVec3, radius: f64) -> Option<WallTouch> {
         self.surface.touch(centre, radius)
     }

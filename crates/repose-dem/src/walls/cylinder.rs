@@ -73,6 +73,7 @@ impl Cylinder {
     }
 
     /// The contact of a sphere (`centre` [m], `radius` [m]) with the cylinder, if they overlap.
+    #[inline(always)]
     pub fn touch(&self, centre: DVec3, radius: f64) -> Option<WallTouch> {
         self.surface.touch(centre, radius)
     }

@@ -81,6 +81,7 @@ impl Disk {
     }
 
     /// The contact of a sphere (`centre` [m], `radius` [m]) with the disk, if they overlap.
+    #[inline(always)]
     pub fn touch(&self, centre: DVec3, radius: f64) -> Option<WallTouch> {
         // The distance is never below the height over the plane (it is |height| over a face and
         // its hypot with the radial offset beyond the rim): a sphere that far is refused before

@@ -195,7 +195,7 @@ impl WallGeometry {
     }
 
     /// The contact of a sphere (`centre`, `radius`) with feature `feature`, if they overlap.
-    #[inline]
+    #[inline(always)]
     pub fn touch(&self, feature: u32, centre: DVec3, radius: f64) -> Option<WallTouch> {
         match self {
             WallGeometry::Plane(g) => g.touch(centre, radius),

@@ -47,6 +47,7 @@ impl Plane {
 
     /// The contact of a sphere (`centre` [m], `radius` [m]) with the plane: overlap
     /// `radius − signed distance`, normal the plane's.
+    #[inline(always)]
     pub fn touch(&self, centre: DVec3, radius: f64) -> Option<WallTouch> {
         let distance = self.signed_distance(centre);
         let overlap = radius - distance;
