@@ -845,14 +845,19 @@ impl Simulation {
                     return 0.0;
                 }
                 let mut worst = 0.0f64;
-                // Without a mesh, each wall is one feature and one entry of the group, and two
-                // touches of different walls are never the same contact: every touch is kept (up
-                // to the most told apart, the first in order), with no merging, in one pass, as
-                // the general path below would keep them.
+                // Without a mesh, each wall is one feature (0) and one entry of the group, in
+                // increasing wall order (`NeighborList::build_walls`), and the general path below
+                // merges only touches of one wall: it keeps every touch, the first
+                // MAX_WALL_TOUCHES in group order, and clears the rest. This path does the same in
+                // one pass, with no list, merge or sort: the same forces, bit for bit.
                 if group
                     .iter()
                     .all(|c| !matches!(walls[c.wall as usize].geometry, WallGeometry::Mesh(_)))
                 {
+                    debug_assert!(
+                        group.windows(2).all(|p| p[0].wall < p[1].wall),
+                        "one entry per sphere and analytic wall, in wall order"
+                    );
                     let mut n_kept = 0usize;
                     for c in group.iter_mut() {
                         let wall = &walls[c.wall as usize];
@@ -872,9 +877,10 @@ impl Simulation {
                     }
                     return worst;
                 }
-                // Touches of this sphere; of those that are one physical contact with one smooth
-                // surface (a sphere on the shared edge of two triangles), only the deepest is kept
-                // (ties to the lower feature id), so no double force arises.
+                // The general path, for a sphere near a mesh. Touches of this sphere; of those that
+                // are one physical contact with one smooth surface (a sphere on the shared edge of
+                // two triangles), only the deepest is kept (ties to the lower feature id), so no
+                // double force arises.
                 kept.clear();
                 for (k, c) in group.iter().enumerate() {
                     let wall = &walls[c.wall as usize];
