@@ -31,6 +31,24 @@ use crate::world::{Removal, World};
 /// of a mesh touches a handful).
 const MAX_WALL_TOUCHES: usize = 16;
 
+/// Test builds only: every sphere's wall contacts through the general path of the wall stage
+/// (`wall_paths`, which checks the one-pass path against it).
+#[cfg(test)]
+static GENERAL_WALL_PATH: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+#[cfg(test)]
+mod wall_paths;
+
+/// Whether the wall stage must take its general path for every sphere (never, outside the
+/// one test that compares the two paths).
+#[inline(always)]
+fn general_wall_path_only() -> bool {
+    #[cfg(test)]
+    return GENERAL_WALL_PATH.load(std::sync::atomic::Ordering::Relaxed);
+    #[cfg(not(test))]
+    false
+}
+
 /// Settings of the time loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepSettings {
@@ -850,9 +868,10 @@ impl Simulation {
                 // merges only touches of one wall: it keeps every touch, the first
                 // MAX_WALL_TOUCHES in group order, and clears the rest. This path does the same in
                 // one pass, with no list, merge or sort: the same forces, bit for bit.
-                if group
-                    .iter()
-                    .all(|c| !matches!(walls[c.wall as usize].geometry, WallGeometry::Mesh(_)))
+                if !general_wall_path_only()
+                    && group
+                        .iter()
+                        .all(|c| !matches!(walls[c.wall as usize].geometry, WallGeometry::Mesh(_)))
                 {
                     debug_assert!(
                         group.windows(2).all(|p| p[0].wall < p[1].wall),

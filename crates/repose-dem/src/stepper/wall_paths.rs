@@ -1,0 +1,173 @@
+//! The wall stage's one-pass path for spheres near analytic walls only, against the general path
+//! (kept touches, merges, sort) that it replaces there: the same bits (`compute_wall_forces`).
+//! The switch [`GENERAL_WALL_PATH`] sends every sphere through the general path; it exists in
+//! test builds only.
+
+use std::sync::atomic::Ordering;
+
+use glam::{DQuat, DVec3};
+
+use super::{GENERAL_WALL_PATH, MAX_WALL_TOUCHES, Simulation, StepSettings};
+use crate::contact::ContactModel;
+use crate::ids::{MaterialId, ShapeId};
+use crate::material::{Interaction, Material, PairTable};
+use crate::resting::{DEFAULT_AFTER, DEFAULT_SPEED, Resting};
+use crate::shape::Shape;
+use crate::walls::{Cone, Cylinder, Disk, Plane, Side, WallGeometry, WallRotation};
+use crate::world::{BodyState, Removal, Wall, World};
+
+/// Balls of 5 mm (EDEM's law with rolling friction) in a box of analytic walls of every kind:
+/// 20 coincident floors (so a ball on the floor has more touches than the MAX_WALL_TOUCHES told
+/// apart), four side planes (one of them moving up), a cylinder, a cone taken away at 20 ms
+/// and a turning disk.
+fn boxed_balls() -> World {
+    let ball = Material {
+        name: "ball".into(),
+        density: 1000.0,
+        young_modulus: 1e7,
+        poisson_ratio: 0.3,
+    };
+    let steel = Material {
+        name: "steel".into(),
+        density: 7800.0,
+        young_modulus: 2e11,
+        poisson_ratio: 0.3,
+    };
+    let contact = Interaction {
+        restitution: 0.5,
+        sliding_friction: 0.3,
+        rolling_friction: 0.05,
+    };
+    let mut pairs = PairTable::new(2);
+    let (p, w) = (MaterialId(0), MaterialId(1));
+    pairs.set(p, p, &ball, &ball, &contact, false);
+    pairs.set(p, w, &ball, &steel, &contact, false);
+    pairs.set(w, w, &steel, &steel, &contact, false);
+    let shapes = vec![Shape::sphere("ball", 5e-3)];
+    let mut world = World::new(
+        vec![ball, steel],
+        pairs,
+        shapes,
+        ContactModel::EDEM,
+        DVec3::new(0.0, 0.0, -9.81),
+    );
+    let mut wall = |name: String, g: WallGeometry| world.walls.push(Wall::new(name, w, g));
+    let plane = |x: DVec3, n: DVec3| WallGeometry::Plane(Plane::new(x, n).unwrap());
+    for k in 0..20 {
+        wall(
+            format!("floor{k}"),
+            plane(DVec3::new(0.0, 0.0, 1e-6 * k as f64), DVec3::Z),
+        );
+    }
+    for (k, n) in [DVec3::X, -DVec3::X, DVec3::Y, -DVec3::Y]
+        .into_iter()
+        .enumerate()
+    {
+        wall(format!("side{k}"), plane(-0.04 * n, n));
+    }
+    let cylinder = Cylinder::new(DVec3::ZERO, DVec3::Z, 0.035, 0.2, Side::Inner).unwrap();
+    wall("cylinder".into(), WallGeometry::Cylinder(cylinder));
+    let cone = Cone::new(
+        DVec3::new(0.0, 0.0, 0.02),
+        DVec3::Z,
+        0.005,
+        0.03,
+        0.03,
+        Side::Both,
+    );
+    wall("cone".into(), WallGeometry::Cone(cone.unwrap()));
+    let disk = Disk::new(DVec3::new(0.0, 0.0, 0.01), DVec3::Z, 0.015).unwrap();
+    wall("disk".into(), WallGeometry::Disk(disk));
+    let n = world.walls.len();
+    let turn = WallRotation::new(&world.walls[n - 1].geometry, DVec3::ZERO, DVec3::Z, 5.0);
+    world.walls[n - 1].rotation = Some(turn.unwrap());
+    world.walls[n - 2].removal = Some(Removal::AtTime(0.02));
+    world.walls[20].velocity = DVec3::new(0.0, 0.0, 0.01);
+    let mut seed = 7u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for k in 0..12 * 6 * 6 {
+        let (kx, ky, kz) = (k % 6, (k / 6) % 6, k / 36);
+        let x = DVec3::new(kx as f64, ky as f64, kz as f64) * 0.011
+            + DVec3::new(-0.0275, -0.0275, 0.0055);
+        if world
+            .walls
+            .iter()
+            .any(|w| w.geometry.touch(0, x, 5.2e-3).is_some())
+        {
+            continue;
+        }
+        let v = DVec3::new(next(), next(), next());
+        let state = BodyState {
+            position: x,
+            velocity: v,
+            omega: v * 10.0,
+            orientation: DQuat::IDENTITY,
+        };
+        world.add_body(ShapeId(0), p, state, None);
+    }
+    world
+}
+
+/// The run's state as bits (bodies, every wall contact, the walls' loads, the largest overlap),
+/// and the most wall contacts with a force that one sphere had in any step.
+fn run(general: bool, resting: bool, steps: usize) -> (Vec<u64>, usize) {
+    GENERAL_WALL_PATH.store(general, Ordering::Relaxed);
+    let dt = 5e-6;
+    let settings = StepSettings {
+        time_step: dt,
+        skin: 5e-4,
+        max_overlap_fraction: 0.5,
+        check_every: 100,
+        sort_every: 1000,
+        resting: resting.then(|| Resting::new(DEFAULT_SPEED, DEFAULT_AFTER, None, dt)),
+    };
+    let mut sim = Simulation::new(boxed_balls(), settings);
+    let mut most = 0;
+    for _ in 0..steps {
+        sim.step().unwrap();
+        let nl = &sim.neighbors;
+        for k in nl.wall_offsets.windows(2) {
+            let group = &nl.walls[k[0] as usize..k[1] as usize];
+            most = most.max(group.iter().filter(|c| c.force != DVec3::ZERO).count());
+        }
+    }
+    GENERAL_WALL_PATH.store(false, Ordering::Relaxed);
+    let mut bits = Vec::new();
+    let mut put = |v: DVec3| bits.extend(v.to_array().map(f64::to_bits));
+    let b = &sim.world.bodies;
+    b.position
+        .iter()
+        .chain(&b.velocity)
+        .chain(&b.omega)
+        .for_each(|&v| put(v));
+    for c in &sim.neighbors.walls {
+        [c.force, c.torque, c.history.tangential]
+            .into_iter()
+            .for_each(&mut put);
+    }
+    sim.wall_forces.iter().for_each(|&v| put(v));
+    bits.push(sim.max_overlap_fraction.to_bits());
+    (bits, most)
+}
+
+#[test]
+fn the_one_pass_path_gives_the_general_paths_bits() {
+    for resting in [false, true] {
+        let (one_pass, most) = run(false, resting, 6000);
+        let (general, _) = run(true, resting, 6000);
+        assert_eq!(one_pass.len(), general.len());
+        let differ = one_pass
+            .iter()
+            .zip(&general)
+            .filter(|(a, b)| a != b)
+            .count();
+        assert_eq!(differ, 0, "resting {resting}: {differ} words differ");
+        // The balls on the floor touched more walls than are told apart.
+        assert_eq!(most, MAX_WALL_TOUCHES, "resting {resting}");
+    }
+}
