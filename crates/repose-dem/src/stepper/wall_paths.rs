@@ -1,8 +1,9 @@
 //! The wall stage's one-pass path for spheres near analytic walls only, against the general path
 //! (kept touches, merges, sort) that it replaces there: the same bits (`compute_wall_forces`).
-//! The switch [`GENERAL_WALL_PATH`] sends every sphere through the general path; it exists in
+//! The switch `GENERAL_WALL_PATH` sends every sphere through the general path; it exists in
 //! test builds only.
 
+use std::sync::Mutex;
 use std::sync::atomic::Ordering;
 
 use glam::{DQuat, DVec3};
@@ -11,16 +12,14 @@ use super::{GENERAL_WALL_PATH, MAX_WALL_TOUCHES, Simulation, StepSettings};
 use crate::contact::ContactModel;
 use crate::ids::{MaterialId, ShapeId};
 use crate::material::{Interaction, Material, PairTable};
-use crate::resting::{DEFAULT_AFTER, DEFAULT_SPEED, Resting};
+use crate::resting::{ASLEEP, DEFAULT_AFTER, DEFAULT_SPEED, Resting};
 use crate::shape::Shape;
 use crate::walls::{Cone, Cylinder, Disk, Plane, Side, WallGeometry, WallRotation};
 use crate::world::{BodyState, Removal, Wall, World};
 
-/// Balls of 5 mm (EDEM's law with rolling friction) in a box of analytic walls of every kind:
-/// 20 coincident floors (so a ball on the floor has more touches than the MAX_WALL_TOUCHES told
-/// apart), four side planes (one of them moving up), a cylinder, a cone taken away at 20 ms
-/// and a turning disk.
-fn boxed_balls() -> World {
+/// A world of 5 mm balls (material 0, EDEM's law with rolling friction) and steel walls
+/// (material 1), with no body or wall yet.
+fn balls() -> World {
     let ball = Material {
         name: "ball".into(),
         density: 1000.0,
@@ -44,13 +43,23 @@ fn boxed_balls() -> World {
     pairs.set(p, w, &ball, &steel, &contact, false);
     pairs.set(w, w, &steel, &steel, &contact, false);
     let shapes = vec![Shape::sphere("ball", 5e-3)];
-    let mut world = World::new(
+    World::new(
         vec![ball, steel],
         pairs,
         shapes,
         ContactModel::EDEM,
         DVec3::new(0.0, 0.0, -9.81),
-    );
+    )
+}
+
+/// Balls of 5 mm (EDEM's law with rolling friction) in a box of analytic walls of every kind:
+/// 20 coincident floors (so a ball on the floor has more touches than the MAX_WALL_TOUCHES told
+/// apart), four side planes (one of them moving up), a cylinder, a cone taken away at 20 ms
+/// and a turning disk.
+fn boxed_balls() -> World {
+    let mut world = balls();
+    let w = MaterialId(1);
+    let p = MaterialId(0);
     let mut wall = |name: String, g: WallGeometry| world.walls.push(Wall::new(name, w, g));
     let plane = |x: DVec3, n: DVec3| WallGeometry::Plane(Plane::new(x, n).unwrap());
     for k in 0..20 {
@@ -113,9 +122,52 @@ fn boxed_balls() -> World {
     world
 }
 
-/// The run's state as bits (bodies, every wall contact, the walls' loads, the largest overlap),
-/// and the most wall contacts with a force that one sphere had in any step.
-fn run(general: bool, resting: bool, steps: usize) -> (Vec<u64>, usize) {
+/// Three balls dropped onto 15 coincident floors, where they come to rest, and a plane moving
+/// at 4 mm/s that reaches the first one after about 0.3 s and wakes it.
+fn resting_balls() -> World {
+    let mut world = balls();
+    let plane = |x: DVec3, n: DVec3| WallGeometry::Plane(Plane::new(x, n).unwrap());
+    for k in 0..15 {
+        let floor = Wall::new(
+            format!("floor{k}"),
+            MaterialId(1),
+            plane(DVec3::ZERO, DVec3::Z),
+        );
+        world.walls.push(floor);
+    }
+    let mut pusher = Wall::new(
+        "pusher",
+        MaterialId(1),
+        plane(DVec3::new(-0.0062, 0.0, 0.0), DVec3::X),
+    );
+    pusher.velocity = DVec3::new(0.004, 0.0, 0.0);
+    world.walls.push(pusher);
+    for k in 0..3 {
+        let state = BodyState {
+            position: DVec3::new(0.02 * k as f64, 0.0, 0.0052),
+            velocity: DVec3::ZERO,
+            omega: DVec3::ZERO,
+            orientation: DQuat::IDENTITY,
+        };
+        world.add_body(ShapeId(0), MaterialId(0), state, None);
+    }
+    world
+}
+
+/// What a run did: its final state as bits (bodies, every wall contact, the walls' loads, the
+/// largest overlap), the most wall contacts with a force that one sphere had in a step, the most
+/// bodies at rest at once, and how many steps woke a body.
+struct Outcome {
+    bits: Vec<u64>,
+    most_touches: usize,
+    most_asleep: usize,
+    wakes: usize,
+}
+
+fn run(world: World, general: bool, resting: bool, steps: usize) -> Outcome {
+    // The switch is global: one run at a time holds it, so each run takes one path throughout.
+    static ONE_RUN: Mutex<()> = Mutex::new(());
+    let _held = ONE_RUN.lock().unwrap_or_else(|e| e.into_inner());
     GENERAL_WALL_PATH.store(general, Ordering::Relaxed);
     let dt = 5e-6;
     let settings = StepSettings {
@@ -126,10 +178,20 @@ fn run(general: bool, resting: bool, steps: usize) -> (Vec<u64>, usize) {
         sort_every: 1000,
         resting: resting.then(|| Resting::new(DEFAULT_SPEED, DEFAULT_AFTER, None, dt)),
     };
-    let mut sim = Simulation::new(boxed_balls(), settings);
-    let mut most = 0;
+    let mut sim = Simulation::new(world, settings);
+    let (mut most, mut most_asleep, mut wakes, mut asleep) = (0, 0, 0, 0);
     for _ in 0..steps {
         sim.step().unwrap();
+        let now = sim
+            .world
+            .bodies
+            .rest
+            .iter()
+            .filter(|&&r| r == ASLEEP)
+            .count();
+        wakes += usize::from(now < asleep);
+        asleep = now;
+        most_asleep = most_asleep.max(now);
         let nl = &sim.neighbors;
         for k in nl.wall_offsets.windows(2) {
             let group = &nl.walls[k[0] as usize..k[1] as usize];
@@ -152,22 +214,39 @@ fn run(general: bool, resting: bool, steps: usize) -> (Vec<u64>, usize) {
     }
     sim.wall_forces.iter().for_each(|&v| put(v));
     bits.push(sim.max_overlap_fraction.to_bits());
-    (bits, most)
+    Outcome {
+        bits,
+        most_touches: most,
+        most_asleep,
+        wakes,
+    }
+}
+
+/// The number of words in which two runs' bits differ.
+fn differ(a: &Outcome, b: &Outcome) -> usize {
+    assert_eq!(a.bits.len(), b.bits.len());
+    a.bits.iter().zip(&b.bits).filter(|(x, y)| x != y).count()
 }
 
 #[test]
 fn the_one_pass_path_gives_the_general_paths_bits() {
     for resting in [false, true] {
-        let (one_pass, most) = run(false, resting, 6000);
-        let (general, _) = run(true, resting, 6000);
-        assert_eq!(one_pass.len(), general.len());
-        let differ = one_pass
-            .iter()
-            .zip(&general)
-            .filter(|(a, b)| a != b)
-            .count();
-        assert_eq!(differ, 0, "resting {resting}: {differ} words differ");
+        let one_pass = run(boxed_balls(), false, resting, 6000);
+        let general = run(boxed_balls(), true, resting, 6000);
+        let d = differ(&one_pass, &general);
+        assert_eq!(d, 0, "resting {resting}: {d} words differ");
         // The balls on the floor touched more walls than are told apart.
-        assert_eq!(most, MAX_WALL_TOUCHES, "resting {resting}");
+        assert_eq!(one_pass.most_touches, MAX_WALL_TOUCHES, "resting {resting}");
     }
+}
+
+#[test]
+fn the_one_pass_path_gives_the_general_paths_bits_at_rest() {
+    let one_pass = run(resting_balls(), false, true, 100_000);
+    let general = run(resting_balls(), true, true, 100_000);
+    let d = differ(&one_pass, &general);
+    assert_eq!(d, 0, "{d} words differ");
+    // All three came to rest on the floors, and the moving plane woke one.
+    assert_eq!(one_pass.most_asleep, 3);
+    assert!(one_pass.wakes >= 1);
 }
