@@ -14,6 +14,7 @@ use crate::ids::{MaterialId, ShapeId};
 use crate::material::{Interaction, Material, PairTable};
 use crate::resting::{ASLEEP, DEFAULT_AFTER, DEFAULT_SPEED, Resting};
 use crate::shape::Shape;
+use crate::walls::test_support::Lcg;
 use crate::walls::{Cone, Cylinder, Disk, Plane, Side, WallGeometry, WallRotation};
 use crate::world::{BodyState, Removal, Wall, World};
 
@@ -92,13 +93,7 @@ fn boxed_balls() -> World {
     world.walls[n - 1].rotation = Some(turn.unwrap());
     world.walls[n - 2].removal = Some(Removal::AtTime(0.02));
     world.walls[20].velocity = DVec3::new(0.0, 0.0, 0.01);
-    let mut seed = 7u64;
-    let mut next = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut rng = Lcg::new(7);
     for k in 0..12 * 6 * 6 {
         let (kx, ky, kz) = (k % 6, (k / 6) % 6, k / 36);
         let x = DVec3::new(kx as f64, ky as f64, kz as f64) * 0.011
@@ -110,7 +105,7 @@ fn boxed_balls() -> World {
         {
             continue;
         }
-        let v = DVec3::new(next(), next(), next());
+        let v = rng.point(DVec3::splat(-0.5), DVec3::splat(0.5));
         let state = BodyState {
             position: x,
             velocity: v,

@@ -29,7 +29,7 @@ mod triangle;
 mod validate;
 
 #[cfg(test)]
-mod test_support;
+pub(crate) mod test_support;
 
 pub use cone::Cone;
 pub use cylinder::Cylinder;
