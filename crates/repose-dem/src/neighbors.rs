@@ -134,6 +134,10 @@ struct Candidate {
 
 type PairKey = (u32, u32);
 
+/// Spheres per task of the neighbour build's candidate searches. A piling run has 2,600–3,300
+/// spheres: chunks of 1,024 made three or four tasks, which two threads share unevenly.
+const BUILD_CHUNK: usize = 256;
+
 /// Most times the cell edge of the pair grid grows by 1.25 to fit the sphere extent.
 const MAX_CELL_GROWTHS: usize = 4000;
 
@@ -610,7 +614,7 @@ impl NeighborList {
         // exactly the pairs the full one kept.
         let found: Vec<Vec<PairKey>> = (0..n)
             .into_par_iter()
-            .chunks(1024)
+            .chunks(BUILD_CHUNK)
             .map(|ks| {
                 let mut out: Vec<PairKey> = Vec::with_capacity(ks.len() * 4);
                 for k in ks {
@@ -690,7 +694,7 @@ impl NeighborList {
             .collect();
         let chunks: Vec<Vec<WallContact>> = (0..n)
             .into_par_iter()
-            .chunks(1024)
+            .chunks(BUILD_CHUNK)
             .map(|idx| {
                 let mut out = Vec::new();
                 let mut features = Vec::new();
