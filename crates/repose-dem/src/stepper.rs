@@ -28,8 +28,9 @@ use crate::walls::{WallFrame, WallGeometry, WallTouch};
 use crate::world::{Removal, World};
 
 /// Most wall touches of one sphere that are told apart (more are rare: a sphere in a corner
-/// of a mesh touches a handful).
-const MAX_WALL_TOUCHES: usize = 16;
+/// of a mesh touches a handful). Touches beyond them get no force and are counted in
+/// [`Simulation::dropped_wall_touches`].
+pub const MAX_WALL_TOUCHES: usize = 16;
 
 /// Test builds only: every sphere's wall contacts through the general path of the wall stage
 /// (`wall_paths`, which checks the one-pass path against it).
@@ -111,6 +112,10 @@ pub struct Simulation {
     pub max_overlap_fraction: f64,
     /// Total force on each wall in the last step [N].
     pub wall_forces: Vec<DVec3>,
+    /// Sphere–wall touches left without a force since the start, because their sphere already
+    /// had [`MAX_WALL_TOUCHES`] (more walls or mesh surfaces touching one sphere at once than
+    /// the stage tells apart); a run reports a non-zero count as a warning.
+    pub dropped_wall_touches: u64,
     /// Time per stage, accumulated (insertion and deletion count under `other`).
     pub stage_times: StageTimes,
     /// Particle factories, run at the start of every step; add them with
@@ -144,6 +149,7 @@ impl Simulation {
             settings,
             max_overlap_fraction: 0.0,
             wall_forces: vec![DVec3::ZERO; nw],
+            dropped_wall_touches: 0,
             stage_times: StageTimes::default(),
             factories: Vec::new(),
             sinks: Vec::new(),
@@ -264,6 +270,7 @@ impl Simulation {
         ] = times;
         visit_bool(v, &mut self.forces_ready);
         visit_option_u64(v, &mut self.last_sort);
+        v.scalar(&mut self.dropped_wall_touches);
         Ok(())
     }
 
@@ -843,7 +850,7 @@ impl Simulation {
             c.force = DVec3::ZERO;
             c.torque = DVec3::ZERO;
         };
-        let max_wall = self
+        let (max_wall, dropped) = self
             .neighbors
             .walls
             .par_chunk_by_mut(|a, b| a.sphere == b.sphere)
@@ -860,7 +867,7 @@ impl Simulation {
                         !walls[c.wall as usize].active || frames[c.wall as usize].is_still()
                     })
                 {
-                    return 0.0;
+                    return (0.0, 0);
                 }
                 let mut worst = 0.0f64;
                 // Without a mesh, each wall is one feature (0) and one entry of the group, in
@@ -877,30 +884,35 @@ impl Simulation {
                         group.windows(2).all(|p| p[0].wall < p[1].wall),
                         "one entry per sphere and analytic wall, in wall order"
                     );
-                    let mut n_kept = 0usize;
+                    let (mut n_kept, mut dropped) = (0usize, 0u64);
                     for c in group.iter_mut() {
                         let wall = &walls[c.wall as usize];
-                        let touch = if wall.active && n_kept < MAX_WALL_TOUCHES {
+                        let touch = if wall.active {
                             let local = frames[c.wall as usize].to_local(x);
                             wall.geometry.touch(c.feature, local, r)
                         } else {
                             None
                         };
                         match touch {
-                            Some(t) => {
+                            Some(t) if n_kept < MAX_WALL_TOUCHES => {
                                 n_kept += 1;
                                 worst = worst.max(law(i, c, t, asleep));
+                            }
+                            Some(_) => {
+                                dropped += 1;
+                                clear(c);
                             }
                             None => clear(c),
                         }
                     }
-                    return worst;
+                    return (worst, dropped);
                 }
                 // The general path, for a sphere near a mesh. Touches of this sphere; of those that
                 // are one physical contact with one smooth surface (a sphere on the shared edge of
                 // two triangles), only the deepest is kept (ties to the lower feature id), so no
                 // double force arises.
                 kept.clear();
+                let mut dropped = 0u64;
                 for (k, c) in group.iter().enumerate() {
                     let wall = &walls[c.wall as usize];
                     if !wall.active {
@@ -929,6 +941,8 @@ impl Simulation {
                     }
                     if kept.len() < MAX_WALL_TOUCHES {
                         kept.push(best);
+                    } else {
+                        dropped += 1;
                     }
                 }
                 let mut next_kept = 0usize;
@@ -943,10 +957,11 @@ impl Simulation {
                     next_kept += 1;
                     worst = worst.max(law(i, c, t, asleep));
                 }
-                worst
+                (worst, dropped)
             })
-            .reduce(|| 0.0, f64::max);
+            .reduce(|| (0.0, 0), |a, b| (a.0.max(b.0), a.1 + b.1));
         self.max_overlap_fraction = self.max_overlap_fraction.max(max_wall);
+        self.dropped_wall_touches += dropped;
     }
 
     /// Per-body sums of the contact loads plus gravity: for each component sphere its block's

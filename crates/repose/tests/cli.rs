@@ -215,3 +215,92 @@ fn every_shipped_case_passes_check() {
         assert!(o.status.success(), "{}: {}", c.display(), text(&o));
     }
 }
+
+/// A ball settling on `floors` coincident floor planes, run for 20 ms; its summary and output.
+fn ball_on_floors(floors: usize) -> (serde_json::Value, String) {
+    let dir = out_dir(&format!("floors-{floors}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut toml = String::from(
+        r#"[simulation]
+duration = "20 ms"
+time_step = "auto"
+time_step_fraction = 0.2
+seed = 1
+
+[contact]
+tangential = "mindlin-no-slip"
+rolling = "none"
+
+[materials.glass]
+density = "2500 kg/m^3"
+youngs_modulus = "48 GPa"
+poisson_ratio = 0.2
+
+[[interactions]]
+materials = ["glass", "glass"]
+restitution = 0.5
+sliding_friction = 0.3
+
+[shapes.ball]
+spheres = [[0, 0, 0, "5 mm"]]
+
+[[particles]]
+shape = "ball"
+material = "glass"
+position = [0, 0, "5 mm"]
+velocity = ["0.01 m/s", 0, 0]
+"#,
+    );
+    for k in 0..floors {
+        toml += &format!(
+            "\n[[walls]]\nname = \"floor-{k}\"\nmaterial = \"glass\"\nplane = {{ point = [0, 0, 0], normal = [0, 0, 1] }}\n"
+        );
+    }
+    let path = dir.join("case.toml");
+    std::fs::write(&path, toml).unwrap();
+    let out = dir.join("out");
+    let o = repose(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--threads",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let s = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    (serde_json::from_str(&s).unwrap(), text(&o))
+}
+
+/// More walls touching one sphere than the wall stage tells apart (16): the touches beyond them
+/// get no force, and the run says so, in summary.json and at its end. The 17th of 17 coincident
+/// floors is the one left out: the other 16 carry exactly the forces of a run with 16 floors
+/// (the same bits), and the 17th none.
+#[test]
+fn touches_beyond_those_told_apart_are_reported() {
+    let (sixteen, said16) = ball_on_floors(16);
+    let (seventeen, said17) = ball_on_floors(17);
+    let warned = |s: &serde_json::Value| {
+        s["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("got no force"))
+    };
+    assert!(!warned(&sixteen), "{}", sixteen["warnings"]);
+    assert!(!said16.contains("got no force"), "{said16}");
+    assert!(warned(&seventeen), "{}", seventeen["warnings"]);
+    assert!(
+        said17.contains("warning:") && said17.contains("got no force"),
+        "{said17}"
+    );
+    let force = |s: &serde_json::Value, k: usize| s["walls"][k]["force"].clone();
+    for k in 0..16 {
+        assert_eq!(force(&sixteen, k), force(&seventeen, k), "floor {k}");
+    }
+    assert!(
+        force(&sixteen, 0)[2].as_f64().unwrap() < 0.0,
+        "the ball rests on the floors"
+    );
+    assert_eq!(force(&seventeen, 16), serde_json::json!([0.0, 0.0, 0.0]));
+}

@@ -157,6 +157,8 @@ struct Outcome {
     most_touches: usize,
     most_asleep: usize,
     wakes: usize,
+    /// Touches dropped beyond the told-apart ones (`Simulation::dropped_wall_touches`).
+    dropped: u64,
 }
 
 fn run(world: World, general: bool, resting: bool, steps: usize) -> Outcome {
@@ -209,7 +211,9 @@ fn run(world: World, general: bool, resting: bool, steps: usize) -> Outcome {
     }
     sim.wall_forces.iter().for_each(|&v| put(v));
     bits.push(sim.max_overlap_fraction.to_bits());
+    bits.push(sim.dropped_wall_touches);
     Outcome {
+        dropped: sim.dropped_wall_touches,
         bits,
         most_touches: most,
         most_asleep,
@@ -230,8 +234,10 @@ fn the_one_pass_path_gives_the_general_paths_bits() {
         let general = run(boxed_balls(), true, resting, 6000);
         let d = differ(&one_pass, &general);
         assert_eq!(d, 0, "resting {resting}: {d} words differ");
-        // The balls on the floor touched more walls than are told apart.
+        // The balls on the floor touched more walls than are told apart, and the touches
+        // beyond them were counted (the same count on both paths: it is among the bits).
         assert_eq!(one_pass.most_touches, MAX_WALL_TOUCHES, "resting {resting}");
+        assert!(one_pass.dropped > 0, "resting {resting}");
     }
 }
 
@@ -243,5 +249,7 @@ fn the_one_pass_path_gives_the_general_paths_bits_at_rest() {
     assert_eq!(d, 0, "{d} words differ");
     // All three came to rest on the floors, and the moving plane woke one.
     assert_eq!(one_pass.most_asleep, 3);
+    // Fifteen floors are fewer than the touches told apart: none was dropped.
+    assert_eq!(one_pass.dropped, 0);
     assert!(one_pass.wakes >= 1);
 }

@@ -159,6 +159,7 @@ impl Driver<'_> {
         let (values, warnings) =
             crate::measurements::summary(&self.measurements.results(sim.world.time));
         s.measurements = values;
+        s.warnings.extend(dropped_touches_warning(sim));
         s.warnings.extend(warnings);
         s
     }
@@ -227,6 +228,21 @@ pub(super) fn progress_bar(enabled: bool, total: u64) -> ProgressBar {
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar
+}
+
+/// The warning of a run in which spheres touched more walls at once than the wall stage tells
+/// apart (`repose_dem::stepper::MAX_WALL_TOUCHES`): those touches got no force.
+pub(super) fn dropped_touches_warning(sim: &Simulation) -> Option<String> {
+    let n = sim.dropped_wall_touches;
+    (n > 0).then(|| {
+        format!(
+            "{n} sphere-wall touches (summed over the steps) got no force: a sphere touched more \
+             than {} walls or mesh surfaces at once, the most the wall stage tells apart, and \
+             the forces of the touches beyond them are missing; look for walls that coincide or \
+             overlap, or a mesh with many faces meeting near one point",
+            repose_dem::stepper::MAX_WALL_TOUCHES
+        )
+    })
 }
 
 pub(super) fn summarize(

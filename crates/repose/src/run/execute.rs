@@ -178,6 +178,10 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
     });
     driver.bar.finish_and_clear();
     let (instability, outcome) = ended?;
+    // Forces missing from the run: said at its end as well as in summary.json.
+    if let Some(w) = super::driver::dropped_touches_warning(&sim) {
+        eprintln!("warning: {w}");
+    }
 
     if let Some(why) = driver.stopped {
         let mut summary = driver.summary(&sim, "interrupted".into());
