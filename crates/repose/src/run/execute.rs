@@ -100,8 +100,21 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
     driver.outputs.files.push("summary.json".into());
     match &resumed {
         Some((ck, run)) => {
-            ck.restore(&mut sim)
-                .map_err(|e| ResumeRefused(format!("the checkpoint cannot be resumed: {e}")))?;
+            ck.restore(&mut sim).map_err(|e| {
+                // A build whose engine state has other fields reads another build's state as
+                // broken: say which it likely is.
+                let other = if ck.header.build == crate::VERSION {
+                    String::new()
+                } else {
+                    format!(
+                        " (it was written by repose {}, whose engine state may hold other \
+                         fields than this build's; resume with that build, or run without \
+                         --resume to start afresh)",
+                        ck.header.build
+                    )
+                };
+                ResumeRefused(format!("the checkpoint cannot be resumed: {e}{other}"))
+            })?;
             if let (Some(state), Some(exp)) = (&run.experiment, &case.experiment) {
                 progress = exp.restore_progress(state).map_err(|e| {
                     ResumeRefused(format!("the checkpoint's experiment state is broken: {e}"))
