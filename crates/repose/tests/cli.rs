@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 mod support;
-use support::{repose, text};
+use support::{json, repose, temp, text};
 
 fn case(name: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -218,8 +218,7 @@ fn every_shipped_case_passes_check() {
 
 /// A ball settling on `floors` coincident floor planes, run for 20 ms; its summary and output.
 fn ball_on_floors(floors: usize) -> (serde_json::Value, String) {
-    let dir = out_dir(&format!("floors-{floors}"));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp(&format!("floors-{floors}"));
     let mut toml = String::from(
         r#"[simulation]
 duration = "20 ms"
@@ -268,8 +267,7 @@ velocity = ["0.01 m/s", 0, 0]
         "1",
     ]);
     assert!(o.status.success(), "{}", text(&o));
-    let s = std::fs::read_to_string(out.join("summary.json")).unwrap();
-    (serde_json::from_str(&s).unwrap(), text(&o))
+    (json(&out.join("summary.json")), text(&o))
 }
 
 /// More walls touching one sphere than the wall stage tells apart (16): the touches beyond them
