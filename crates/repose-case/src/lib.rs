@@ -42,6 +42,7 @@
 #![allow(rustdoc::broken_intra_doc_links)]
 
 pub mod build;
+pub mod confined;
 pub mod csv;
 pub mod errors;
 pub mod experiment;

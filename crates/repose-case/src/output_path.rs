@@ -6,13 +6,40 @@
 //! case could overwrite itself (`file = "../case.toml"`), or every run of a study could write one
 //! shared file through an absolute path, mixing their rows. These are checked when the case is
 //! read ([`check_relative`]). When the run creates its outputs, [`confine`] checks that no
-//! symbolic link already in the output folder leads out of it.
+//! symbolic link is already in the output folder on the way to them.
 
 use std::path::{Component, Path, PathBuf};
 
-/// Files repose writes into every output folder itself; an output of the case may not take their
-/// names.
-pub const RESERVED_NAMES: [&str; 2] = ["summary.json", "case.resolved.toml"];
+/// Every picture a lab test may write into its output folder, by name.
+pub const PICTURES: [&str; 8] = [
+    "pile.svg",
+    "pile.png",
+    "drum.svg",
+    "drum.png",
+    "discharge.svg",
+    "discharge.png",
+    "container.svg",
+    "container.png",
+];
+
+/// Files repose writes into an output folder itself: into every run's (the summary, its
+/// temporary file, the resolved case, the lock), into a study's runs (`point.json`, the point's
+/// values), and a lab test's [`PICTURES`]. An output of the case may not take their names.
+pub const RESERVED_NAMES: [&str; 13] = [
+    "summary.json",
+    "summary.json.tmp",
+    "case.resolved.toml",
+    ".lock",
+    "point.json",
+    PICTURES[0],
+    PICTURES[1],
+    PICTURES[2],
+    PICTURES[3],
+    PICTURES[4],
+    PICTURES[5],
+    PICTURES[6],
+    PICTURES[7],
+];
 
 /// Why an output path is refused: at `key`, `message`.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -78,7 +105,9 @@ pub fn check_relative(path: &str) -> Result<(), String> {
         && RESERVED_NAMES.iter().any(|r| *only == *r)
     {
         return Err(format!(
-            "`{quoted}` is a file repose writes itself into the output folder"
+            "`{quoted}` is a file repose writes itself into the output folder (the names \
+             taken are {})",
+            RESERVED_NAMES.join(", ")
         ));
     }
     Ok(())
@@ -88,10 +117,9 @@ pub fn check_relative(path: &str) -> Result<(), String> {
 pub const HINT: &str = "give a path relative to the output folder (--out), such as \
                         \"states.csv\" or \"frames/vtk\", without `..`";
 
-/// `out_dir/relative`, checked at run time: [`check_relative`] again, and every part of it
-/// that already exists in `out_dir` must not be a symbolic link that leads outside `out_dir`
-/// (nor, for the last part, a link that leads nowhere, which creating the file would follow).
-/// `out_dir` must exist. `key` names the path in the error.
+/// `out_dir/relative`, checked at run time: [`check_relative`] again, and no part of it that
+/// already exists in `out_dir` may be a symbolic link (which writing the output would follow,
+/// perhaps out of the folder); see [`crate::confined`]. `key` names the path in the error.
 ///
 /// # Errors
 /// An [`OutputPathError`] naming `key`.
@@ -102,41 +130,7 @@ pub fn confine(out_dir: &Path, relative: &Path, key: &str) -> Result<PathBuf, Ou
     };
     let text = relative.to_string_lossy();
     check_relative(&text).map_err(error)?;
-    let root = out_dir.canonicalize().map_err(|e| {
-        error(format!(
-            "the output folder {} cannot be resolved: {e}",
-            out_dir.display()
-        ))
-    })?;
-    let mut at = out_dir.to_path_buf();
-    for part in relative.components() {
-        at.push(part);
-        let Ok(meta) = std::fs::symlink_metadata(&at) else {
-            // Not there yet: the run creates it, as a plain file or folder.
-            break;
-        };
-        if !meta.file_type().is_symlink() {
-            continue;
-        }
-        match at.canonicalize() {
-            Ok(target) if target.starts_with(&root) => {}
-            Ok(target) => {
-                return Err(error(format!(
-                    "{} is a symbolic link to {}, outside the output folder {}",
-                    at.display(),
-                    target.display(),
-                    root.display()
-                )));
-            }
-            Err(_) => {
-                return Err(error(format!(
-                    "{} is a symbolic link that leads nowhere (writing through it could create a \
-                     file outside the output folder)",
-                    at.display()
-                )));
-            }
-        }
-    }
+    crate::confined::check(out_dir, relative).map_err(|e| error(e.to_string()))?;
     Ok(out_dir.join(relative))
 }
 
@@ -168,6 +162,9 @@ mod tests {
             "./states.csv",
             "summary.json",
             "case.resolved.toml",
+            "point.json",
+            ".lock",
+            "pile.png",
             "..\\x.csv",
         ] {
             assert!(check_relative(bad).is_err(), "{bad:?} passed");
@@ -179,7 +176,7 @@ mod tests {
 
     #[cfg(unix)]
     #[test]
-    fn symbolic_links_out_of_the_folder_are_refused() {
+    fn symbolic_links_in_the_folder_are_refused() {
         let base = std::env::temp_dir().join(format!("repose-confine-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&base);
         let out = base.join("out");
@@ -196,12 +193,12 @@ mod tests {
             Ok(out.join("states.csv"))
         );
         assert!(confine(&out, Path::new("new/deeper/states.csv"), key).is_ok());
-        assert!(confine(&out, Path::new("inside/states.csv"), key).is_ok());
-        let e = confine(&out, Path::new("escape/states.csv"), key).unwrap_err();
-        assert_eq!(e.key, key);
-        assert!(e.message.contains("outside the output folder"), "{e}");
-        let e = confine(&out, Path::new("dangling.csv"), key).unwrap_err();
-        assert!(e.message.contains("leads nowhere"), "{e}");
+        assert!(confine(&out, Path::new("inner/states.csv"), key).is_ok());
+        for link in ["escape/states.csv", "dangling.csv", "inside/states.csv"] {
+            let e = confine(&out, Path::new(link), key).unwrap_err();
+            assert_eq!(e.key, key);
+            assert!(e.message.contains("is a symbolic link"), "{e}");
+        }
         assert!(confine(&out, Path::new("../x.csv"), key).is_err());
         std::fs::remove_dir_all(&base).unwrap();
     }

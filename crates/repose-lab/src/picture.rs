@@ -14,7 +14,6 @@
 //!
 //! Text is rendered with the bundled DejaVu Sans (see `drawing`).
 
-use std::fs;
 use std::path::{Path, PathBuf};
 
 use plotters::coord::Shift;
@@ -66,7 +65,7 @@ pub fn write_side_view(
 
 /// Writes a picture's bytes to `path`.
 pub(crate) fn write_file(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), PictureError> {
-    fs::write(path, bytes).map_err(|source| PictureError::Io {
+    repose_case::confined::write(path, bytes).map_err(|source| PictureError::Io {
         path: path.to_path_buf(),
         source,
     })

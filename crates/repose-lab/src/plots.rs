@@ -17,7 +17,6 @@
 //! Text is rendered with the bundled DejaVu Sans (see `drawing`); [`write_plot`] writes both
 //! files.
 
-use std::fs;
 use std::path::{Path, PathBuf};
 
 use plotters::chart::{ChartContext, SeriesAnno};
@@ -526,12 +525,12 @@ impl CalibrationOverlay {
 /// Writes the plot as SVG to `svg_path` and as PNG to `png_path`.
 pub fn write_plot(spec: &PlotSpec, svg_path: &Path, png_path: &Path) -> Result<(), PlotError> {
     let svg = plot_svg(spec)?;
-    fs::write(svg_path, svg).map_err(|source| PlotError::Io {
+    repose_case::confined::write(svg_path, svg).map_err(|source| PlotError::Io {
         path: svg_path.to_path_buf(),
         source,
     })?;
     let png = plot_png(spec)?;
-    fs::write(png_path, png).map_err(|source| PlotError::Io {
+    repose_case::confined::write(png_path, png).map_err(|source| PlotError::Io {
         path: png_path.to_path_buf(),
         source,
     })

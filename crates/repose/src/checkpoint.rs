@@ -30,6 +30,7 @@ use std::path::{Path, PathBuf};
 
 use bytemuck::Pod;
 use rand_pcg::Pcg64;
+use repose_case::confined;
 use repose_dem::state::{StateError, StateVisitor};
 use repose_dem::stepper::Simulation;
 use serde::{Deserialize, Serialize};
@@ -231,7 +232,7 @@ pub fn newest_valid(dir: &Path) -> Option<PathBuf> {
 /// Returns its path.
 pub fn write(out_dir: &Path, header: &Header, sim: &mut Simulation) -> std::io::Result<PathBuf> {
     let folder = out_dir.join(FOLDER);
-    fs::create_dir_all(&folder)?;
+    confined::create_dir(&folder)?;
     let json = serde_json::to_vec(header).map_err(std::io::Error::other)?;
     let mut enc = Encoder { out: Vec::new() };
     // The writing half never fails: only a reader's result is checked.
@@ -249,17 +250,17 @@ pub fn write(out_dir: &Path, header: &Header, sim: &mut Simulation) -> std::io::
     let path = folder.join(file_name(header.step));
     let tmp = folder.join(format!(".tmp-{}", file_name(header.step)));
     let result = (|| {
-        let mut f = fs::File::create(&tmp)?;
+        let mut f = confined::create(&tmp)?;
         f.write_all(&bytes)?;
         f.sync_all()?;
-        fs::rename(&tmp, &path)
+        confined::rename(&tmp, &path)
     })();
     if result.is_err() {
-        let _ = fs::remove_file(&tmp);
+        let _ = confined::remove_file(&tmp);
     }
     result?;
     for old in list(&folder).into_iter().skip(KEEP) {
-        let _ = fs::remove_file(old);
+        let _ = confined::remove_file(old);
     }
     Ok(path)
 }

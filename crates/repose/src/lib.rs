@@ -32,6 +32,7 @@ pub fn capped_threads(asked: usize) -> (usize, bool) {
 pub mod check;
 pub mod checkpoint;
 pub mod frames;
+pub mod lock;
 pub mod measurements;
 pub mod output;
 pub mod run;

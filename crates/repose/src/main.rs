@@ -85,6 +85,7 @@ fn main() -> ExitCode {
                 allow_other_build: args.allow_other_build,
                 stop_at: args.stop_at,
                 interrupt,
+                inputs: vec![("the case file".into(), args.case.clone())],
             };
             // The experiment, to say its result in words after the run (`execute` takes the case).
             let experiment = case.experiment.clone();
@@ -152,10 +153,8 @@ fn main() -> ExitCode {
                 }
                 Err(e) => {
                     eprintln!("error: {e:#}");
-                    // An output path that leads out of the output folder is bad input.
-                    if e.downcast_ref::<repose_case::output_path::OutputPathError>()
-                        .is_some()
-                    {
+                    // An output path out of the folder, a link in it, a folder in use.
+                    if run::is_bad_output(&e) {
                         ExitCode::from(EXIT_BAD_INPUT)
                     } else {
                         ExitCode::FAILURE
@@ -240,7 +239,11 @@ fn run_study(args: &cli::StudyArgs, mode: study::Mode) -> ExitCode {
             }
             None => {
                 eprintln!("error: {e:#}");
-                ExitCode::FAILURE
+                if run::is_bad_output(&e) {
+                    ExitCode::from(EXIT_BAD_INPUT)
+                } else {
+                    ExitCode::FAILURE
+                }
             }
         },
     };

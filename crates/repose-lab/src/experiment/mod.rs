@@ -132,6 +132,11 @@ pub fn response_label(response: &str) -> Option<&'static str> {
         .map(|r| r.label)
 }
 
+/// Every picture a lab test may write into its output folder, by name (what
+/// [`Report::pictures`] lists), for a run to refuse a symbolic link at any of them before it
+/// starts; no output of a case may take these names.
+pub use repose_case::output_path::PICTURES;
+
 /// What an experiment reports at its end.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Report {

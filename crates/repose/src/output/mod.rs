@@ -21,9 +21,11 @@ pub use vtk::{
 };
 
 use std::ffi::OsString;
-use std::fs::{self, File};
+use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
+
+use repose_case::confined;
 
 /// Buffer size of the writers: large enough that the kernel sees few, large writes.
 pub(crate) const BUF_CAPACITY: usize = 1 << 16;
@@ -49,21 +51,22 @@ pub(crate) fn tmp_path(path: &Path) -> io::Result<PathBuf> {
 
 /// Writes a file atomically: `body` fills a buffered writer on `path.tmp`, which is then flushed
 /// and renamed over `path`. On any error the temporary file is removed (best effort) and the error
-/// returned; `path` is then left as it was.
+/// returned; `path` is then left as it was. A symbolic link at `path.tmp` or `path` is refused
+/// ([`repose_case::confined`]), not written through or replaced.
 pub(crate) fn write_atomic<F>(path: &Path, body: F) -> io::Result<()>
 where
     F: FnOnce(&mut BufWriter<File>) -> io::Result<()>,
 {
     let tmp = tmp_path(path)?;
     let result = (|| {
-        let mut w = BufWriter::with_capacity(BUF_CAPACITY, File::create(&tmp)?);
+        let mut w = BufWriter::with_capacity(BUF_CAPACITY, confined::create(&tmp)?);
         body(&mut w)?;
         let file = w.into_inner().map_err(io::IntoInnerError::into_error)?;
         drop(file);
-        fs::rename(&tmp, path)
+        confined::rename(&tmp, path)
     })();
     if result.is_err() {
-        let _ = fs::remove_file(&tmp);
+        let _ = confined::remove_file(&tmp);
     }
     result
 }
@@ -104,6 +107,7 @@ pub(crate) mod test_util {
 mod tests {
     use super::test_util::{temp_dir, tmp_files};
     use super::*;
+    use std::fs;
 
     #[test]
     fn json_atomic_round_trip_and_replace() {

@@ -15,7 +15,7 @@
 //! end (dropping the writer flushes too, but ignores errors). A run killed mid-write can leave a
 //! last line without its newline; readers should drop such a line.
 
-use std::fs::{self, File};
+use std::fs::File;
 use std::io::{self, BufWriter, Seek, Write};
 use std::path::Path;
 
@@ -36,7 +36,7 @@ pub struct StatesWriter {
 impl StatesWriter {
     /// Creates (or truncates) the file at `path` and writes the header line.
     pub fn create(path: impl AsRef<Path>) -> io::Result<Self> {
-        let mut out = BufWriter::with_capacity(BUF_CAPACITY, File::create(path)?);
+        let mut out = BufWriter::with_capacity(BUF_CAPACITY, repose_case::confined::create(path)?);
         writeln!(out, "{STATES_HEADER}")?;
         Ok(StatesWriter { out, rows: 0 })
     }
@@ -48,7 +48,7 @@ impl StatesWriter {
     /// # Errors
     /// I/O errors; `InvalidData` when the file is shorter than `length`.
     pub fn resume(path: impl AsRef<Path>, length: u64, rows: u64) -> io::Result<Self> {
-        let file = fs::OpenOptions::new().write(true).open(path)?;
+        let file = repose_case::confined::open_write(path)?;
         let actual = file.metadata()?.len();
         if actual < length {
             return Err(io::Error::new(

@@ -11,8 +11,8 @@ use repose_lab::experiment::{LabTest, Outcome, Progress};
 
 use super::driver::{Driver, progress_bar, spinner};
 use super::outputs::{
-    Outputs, listed_outputs, planned_files, remove_leftover_temporaries, remove_previous_outputs,
-    write_geometry,
+    Outputs, listed_outputs, planned_files, refuse_links, refuse_overwriting_inputs,
+    remove_leftover_temporaries, remove_previous_outputs, write_geometry,
 };
 use super::schedule::Schedule;
 use super::state::checkpoint_to_resume;
@@ -24,13 +24,55 @@ use crate::summary::Summary;
 /// Runs `case` to its duration (or, for an experiment, through its phases), writing outputs into
 /// `opts.out_dir`; with `opts.resume`, continues from the newest checkpoint there.
 ///
-/// `summary.json` says `"running"` from the start (written atomically, before anything else of a
-/// previous run's outputs is removed), `"interrupted"` when the run stopped with a checkpoint,
-/// and how it ended otherwise.
+/// The run holds the lock of its output folder (`OUT/.lock`, [`crate::lock`]) from before it
+/// reads or writes anything there to its end: a second run or a study on the same folder is
+/// refused. `summary.json` says `"running"` from the start (written atomically, before anything
+/// else of a previous run's outputs is removed), `"interrupted"` when the run stopped with a
+/// checkpoint, `"failed"` with the `error` when an error stopped it, and how it ended otherwise.
 ///
 /// # Errors
-/// I/O errors; [`ResumeRefused`] (exit code 2) when a resume cannot go ahead.
-pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
+/// I/O errors; [`ResumeRefused`] (exit code 2) when a resume cannot go ahead; a
+/// [`crate::lock::LockError`] when another process holds the folder; a symbolic link at a name
+/// the run writes ([`repose_case::confined`]).
+pub fn execute(case: Case, opts: &RunOptions) -> Result<RunOutcome> {
+    let out_dir = &opts.out_dir;
+    // Nothing is written before a link at a name the run writes, or an output that would
+    // overwrite an input, is refused.
+    if out_dir.is_dir() {
+        refuse_links(out_dir, &case, opts.export_geometry)?;
+        refuse_overwriting_inputs(out_dir, &case, opts.export_geometry, &opts.inputs)?;
+    }
+    // A resume needs a folder with a checkpoint in it: none is made for it.
+    let _lock = if opts.resume && !out_dir.is_dir() {
+        None
+    } else {
+        fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
+        Some(crate::lock::FolderLock::acquire(out_dir, "run")?)
+    };
+    let mut running = false;
+    let result = run_locked(case, opts, &mut running);
+    if let (Err(e), true) = (&result, running) {
+        record_failure(out_dir, e);
+    }
+    result
+}
+
+/// Says in `summary.json` that the run stopped on `error` (best effort: the error may be that it
+/// cannot be written): `"status": "failed"` and the `error`, the rest as it was.
+fn record_failure(out_dir: &std::path::Path, error: &anyhow::Error) {
+    let path = out_dir.join("summary.json");
+    let mut summary = fs::read_to_string(&path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .filter(serde_json::Value::is_object)
+        .unwrap_or_else(|| serde_json::json!({}));
+    summary["status"] = "failed".into();
+    summary["error"] = format!("{error:#}").into();
+    let _ = write_json_atomic(&path, &summary);
+}
+
+/// [`execute`] once the folder is locked; `running` is set once `summary.json` says `"running"`.
+fn run_locked(mut case: Case, opts: &RunOptions, running: &mut bool) -> Result<RunOutcome> {
     let wall_clock = Instant::now();
     let out_dir = opts.out_dir.clone();
     let mut warnings = Vec::new();
@@ -43,7 +85,6 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
         eprintln!("warning: {w}");
     }
     case.warnings.extend(warnings);
-    fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
 
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
@@ -65,10 +106,12 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
     let measurements = crate::measurements::of_case(&case, &sim.world)?;
     let mut progress = Progress::default();
     let summary_path = out_dir.join("summary.json");
-    let write_summary = |summary: &Summary| -> Result<()> {
+    let write_summary = |summary: &Summary, running: &mut bool| -> Result<()> {
         let json = serde_json::to_value(summary).context("encoding the summary")?;
         write_json_atomic(&summary_path, &json)
-            .with_context(|| format!("writing {}", summary_path.display()))
+            .with_context(|| format!("writing {}", summary_path.display()))?;
+        *running = true;
+        Ok(())
     };
 
     let mut driver = Driver {
@@ -136,17 +179,17 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
             driver.resumed_at = run.resumed_at.clone();
             driver.resumed_at.push(sim.world.time);
             driver.first_step = sim.world.step;
-            write_summary(&driver.summary(&sim, "running".into()))?;
+            write_summary(&driver.summary(&sim, "running".into()), running)?;
             remove_leftover_temporaries(&out_dir, &case);
             driver.outputs = Outputs::open(&case, extent, &out_dir, Some(&run.outputs))?;
         }
         None => {
             // Supersede the previous run first: from here on nothing reads as finished.
             let previous = listed_outputs(&out_dir);
-            write_summary(&driver.summary(&sim, "running".into()))?;
+            write_summary(&driver.summary(&sim, "running".into()), running)?;
             remove_previous_outputs(&out_dir, &case, previous)?;
             let resolved = out_dir.join("case.resolved.toml");
-            fs::write(&resolved, &case.resolved_toml)
+            repose_case::confined::write(&resolved, &case.resolved_toml)
                 .with_context(|| format!("writing {}", resolved.display()))?;
             driver.outputs = Outputs::open(&case, extent, &out_dir, None)?;
         }
@@ -199,7 +242,7 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
     if let Some(why) = driver.stopped {
         let mut summary = driver.summary(&sim, "interrupted".into());
         summary.interrupted_by = Some(why.describe());
-        write_summary(&summary)?;
+        write_summary(&summary, running)?;
         return Ok(RunOutcome {
             summary,
             out_dir,
@@ -236,7 +279,7 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
         summary.responses = r.responses;
         summary.experiment = Some(r.summary);
     }
-    write_summary(&summary)?;
+    write_summary(&summary, running)?;
     Ok(RunOutcome {
         summary,
         out_dir,

@@ -46,6 +46,10 @@ pub struct RunOptions {
     /// Set (to the signal's number) by a signal handler to stop the run before its next step
     /// with a checkpoint; see [`watch_signals`].
     pub interrupt: Option<Arc<AtomicUsize>>,
+    /// Files the run reads beside the ones its case names (the case file; a study's file and
+    /// base case), each with what it is in words (`the case file`): no output may overwrite one
+    /// of them, nor one of the case's meshes and particle files.
+    pub inputs: Vec<(String, PathBuf)>,
 }
 
 impl Default for RunOptions {
@@ -60,6 +64,7 @@ impl Default for RunOptions {
             allow_other_build: false,
             stop_at: None,
             interrupt: None,
+            inputs: Vec::new(),
         }
     }
 }
@@ -128,6 +133,22 @@ impl std::fmt::Display for ResumeRefused {
 }
 
 impl std::error::Error for ResumeRefused {}
+
+/// Whether `e` is bad input about an output folder (exit code 2) rather than an I/O error: an
+/// output path out of the folder, a symbolic link at a name repose writes, an output that would
+/// overwrite an input, or the folder in use by another process.
+pub fn is_bad_output(e: &anyhow::Error) -> bool {
+    e.chain().any(|cause| {
+        cause.is::<repose_case::output_path::OutputPathError>()
+            || cause.is::<repose_case::confined::LinkRefused>()
+            || cause
+                .downcast_ref::<std::io::Error>()
+                .is_some_and(|io| repose_case::confined::refusal(io).is_some())
+            || cause
+                .downcast_ref::<crate::lock::LockError>()
+                .is_some_and(crate::lock::LockError::is_bad_input)
+    })
+}
 
 /// What a run produced.
 pub struct RunOutcome {

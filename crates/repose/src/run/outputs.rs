@@ -5,7 +5,7 @@ use std::fs;
 use std::path::{Component, Path, PathBuf};
 
 use anyhow::{Context, Result};
-use repose_case::Case;
+use repose_case::{Case, confined};
 use repose_dem::glam::DVec3;
 use repose_dem::stepper::Simulation;
 use serde::{Deserialize, Serialize};
@@ -61,6 +61,11 @@ impl Outputs {
             Some(s) => {
                 let path =
                     repose_case::output_path::confine(out_dir, &s.file, "output.states.file")?;
+                // Its folder, as the VTK series makes its own.
+                if let Some(parent) = s.file.parent().filter(|p| !p.as_os_str().is_empty()) {
+                    confined::create_dir_all(out_dir, parent)
+                        .with_context(|| format!("creating {}", out_dir.join(parent).display()))?;
+                }
                 Some(match resume.and_then(|r| r.states) {
                     Some((length, rows, schedule)) => (
                         StatesWriter::resume(&path, length, rows)
@@ -80,6 +85,8 @@ impl Outputs {
             Some(v) => {
                 let dir =
                     repose_case::output_path::confine(out_dir, &v.folder, "output.vtk.folder")?;
+                confined::create_dir_all(out_dir, &v.folder)
+                    .with_context(|| format!("creating {}", dir.display()))?;
                 Some(match resume.and_then(|r| r.vtk.as_ref()) {
                     Some((series, schedule)) => (
                         VtkSeries::resume(&dir, "particles", series)
@@ -164,6 +171,116 @@ impl Outputs {
     }
 }
 
+/// Refuses a symbolic link at any name this run writes into `out_dir` (and on the way to it),
+/// before anything is written: `summary.json` and its temporary file, the resolved case, the lock,
+/// the checkpoints, the geometry, the states file and the VTK folder (naming their keys), the
+/// pictures of a lab test ([`repose_lab::experiment::PICTURES`]).
+///
+/// # Errors
+/// A [`confined::LinkRefused`] refusal or an [`repose_case::output_path::OutputPathError`].
+pub(super) fn refuse_links(out_dir: &Path, case: &Case, export_geometry: bool) -> Result<()> {
+    let mut names = vec![
+        "summary.json",
+        "summary.json.tmp",
+        "case.resolved.toml",
+        crate::lock::LOCK_FILE,
+        checkpoint::FOLDER,
+    ];
+    if export_geometry {
+        names.push("geometry");
+    }
+    if case.experiment.is_some() {
+        names.extend(repose_lab::experiment::PICTURES);
+    }
+    for name in names {
+        confined::check(out_dir, name)?;
+    }
+    if let Some(s) = &case.output.states {
+        repose_case::output_path::confine(out_dir, &s.file, "output.states.file")?;
+    }
+    if let Some(v) = &case.output.vtk {
+        repose_case::output_path::confine(out_dir, &v.folder, "output.vtk.folder")?;
+    }
+    Ok(())
+}
+
+/// Refuses a run whose outputs would overwrite one of its inputs: `inputs` (the case file, ...)
+/// and the case's meshes and particle files, compared by their canonical paths with every file
+/// the run writes into `out_dir` and with the folders it fills (the VTK folder, the checkpoints,
+/// the geometry), which may not hold an input. `out_dir` exists; call after [`refuse_links`].
+///
+/// # Errors
+/// An [`repose_case::output_path::OutputPathError`] naming the key of the output (`--out` for
+/// the names repose writes itself).
+pub(super) fn refuse_overwriting_inputs(
+    out_dir: &Path,
+    case: &Case,
+    export_geometry: bool,
+    inputs: &[(String, PathBuf)],
+) -> Result<()> {
+    let read: Vec<(String, PathBuf)> = inputs
+        .iter()
+        .cloned()
+        .chain(crate::study::case_inputs(case))
+        .filter_map(|(what, p)| Some((what, p.canonicalize().ok()?)))
+        .collect();
+    // (key, path relative to out_dir, whether it is a folder repose fills)
+    let mut written: Vec<(&str, PathBuf, bool)> = [
+        "summary.json",
+        "summary.json.tmp",
+        "case.resolved.toml",
+        crate::lock::LOCK_FILE,
+    ]
+    .into_iter()
+    .map(|n| ("--out", PathBuf::from(n), false))
+    .collect();
+    written.push(("--out", PathBuf::from(checkpoint::FOLDER), true));
+    if export_geometry {
+        written.push(("--export-geometry", PathBuf::from("geometry"), true));
+    }
+    if case.experiment.is_some() {
+        for p in repose_lab::experiment::PICTURES {
+            written.push(("--out", PathBuf::from(p), false));
+        }
+    }
+    if let Some(s) = &case.output.states {
+        written.push(("output.states.file", s.file.clone(), false));
+    }
+    if let Some(v) = &case.output.vtk {
+        written.push(("output.vtk.folder", v.folder.clone(), true));
+    }
+    let root = out_dir
+        .canonicalize()
+        .with_context(|| format!("resolving {}", out_dir.display()))?;
+    for (key, rel, folder) in written {
+        let at = root.join(&rel);
+        for (what, input) in &read {
+            if *input == at || (folder && input.starts_with(&at)) {
+                let how = if *input == at {
+                    "would overwrite"
+                } else {
+                    "would write beside and may overwrite"
+                };
+                return Err(repose_case::output_path::OutputPathError {
+                    key: key.to_string(),
+                    message: format!(
+                        "the run {how} {what}, {}: an output may not be an input; hint: give \
+                         another --out folder{}",
+                        input.display(),
+                        if key.starts_with("output.") {
+                            format!(" or another {key}")
+                        } else {
+                            String::new()
+                        }
+                    ),
+                }
+                .into());
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Writes each wall as STL and VTK surface into `dir/geometry`.
 pub fn export_geometry(case: &Case, dir: &Path) -> Result<Vec<String>> {
     write_geometry(wall_meshes(&case.world, plane_extent(&case.world)), dir)
@@ -175,7 +292,7 @@ pub(super) fn write_geometry(
     dir: &Path,
 ) -> Result<Vec<String>> {
     let geo = dir.join("geometry");
-    fs::create_dir_all(&geo).with_context(|| format!("creating {}", geo.display()))?;
+    confined::create_dir(&geo).with_context(|| format!("creating {}", geo.display()))?;
     let mut files = Vec::new();
     for (name, v, t) in meshes {
         let safe: String = name
@@ -198,7 +315,7 @@ pub(super) fn write_geometry(
 
 /// A path from a `summary.json` outputs list that stays inside the output folder: relative, no
 /// `..`, no root or prefix.
-pub(super) fn confined(entry: &str) -> Option<PathBuf> {
+pub(super) fn confined_entry(entry: &str) -> Option<PathBuf> {
     let p = Path::new(entry);
     let plain = p
         .components()
@@ -258,7 +375,7 @@ pub(super) fn remove_previous_outputs(
     listed.extend(planned_files(case));
     listed.extend(["pile.svg".into(), "pile.png".into()]);
     let remove = |path: &Path| -> Result<()> {
-        match fs::remove_file(path) {
+        match confined::remove_file(path) {
             Ok(()) => Ok(()),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
             Err(e) => Err(e).with_context(|| {
@@ -266,23 +383,23 @@ pub(super) fn remove_previous_outputs(
             }),
         }
     };
-    // A folder reached through a symbolic link out of the output folder is not ours.
-    let root = fs::canonicalize(out_dir).unwrap_or_else(|_| out_dir.to_path_buf());
-    let inside = |dir: &Path| fs::canonicalize(dir).is_ok_and(|d| d.starts_with(&root));
     let mut folders = Vec::new();
     for entry in &listed {
-        let Some(rel) = confined(entry) else { continue };
+        let Some(rel) = confined_entry(entry) else {
+            continue;
+        };
         if rel.file_name().is_some_and(|n| n == "summary.json") {
             continue;
         }
-        let path = out_dir.join(&rel);
-        if !path.parent().is_some_and(inside) {
+        // Nothing is removed through a symbolic link: what it leads to is not ours.
+        if confined::check(out_dir, &rel).is_err() {
             continue;
         }
+        let path = out_dir.join(&rel);
         if rel.file_name().is_some_and(|n| n == "particles.pvd") {
             // The whole series: its frames are not listed one by one.
             let dir = path.parent().unwrap_or(out_dir).to_path_buf();
-            for e in fs::read_dir(&dir).into_iter().flatten().flatten() {
+            for e in confined::read_dir(&dir).into_iter().flatten().flatten() {
                 if e.file_name().to_str().is_some_and(is_series_file)
                     && e.file_type().is_ok_and(|t| t.is_file())
                 {
@@ -298,7 +415,11 @@ pub(super) fn remove_previous_outputs(
         }
     }
     let checkpoints = out_dir.join(checkpoint::FOLDER);
-    for e in fs::read_dir(&checkpoints).into_iter().flatten().flatten() {
+    for e in confined::read_dir(&checkpoints)
+        .into_iter()
+        .flatten()
+        .flatten()
+    {
         let name = e.file_name();
         let name = name.to_string_lossy();
         if name.ends_with(".ckpt") && (name.starts_with("step-") || name.starts_with(".tmp-step-"))
@@ -310,7 +431,7 @@ pub(super) fn remove_previous_outputs(
     for dir in folders {
         if dir != out_dir && dir.starts_with(out_dir) {
             // Only when empty; a folder with other files in it stays.
-            let _ = fs::remove_dir(&dir);
+            let _ = confined::remove_dir(&dir);
         }
     }
     Ok(())
@@ -324,14 +445,14 @@ pub(super) fn remove_leftover_temporaries(out_dir: &Path, case: &Case) {
         folders.push(out_dir.join(&v.folder));
     }
     for dir in folders {
-        for e in fs::read_dir(&dir).into_iter().flatten().flatten() {
+        for e in confined::read_dir(&dir).into_iter().flatten().flatten() {
             let name = e.file_name();
             let name = name.to_string_lossy();
             let ours = name == "summary.json.tmp"
                 || (name.ends_with(".tmp") && is_series_file(&name))
                 || (name.starts_with(".tmp-step-") && name.ends_with(".ckpt"));
             if ours && e.file_type().is_ok_and(|t| t.is_file()) {
-                let _ = fs::remove_file(e.path());
+                let _ = confined::remove_file(e.path());
             }
         }
     }
@@ -362,9 +483,9 @@ mod tests {
         ] {
             assert!(!is_series_file(name), "{name}");
         }
-        assert!(confined("vtk/particles.pvd").is_some());
+        assert!(confined_entry("vtk/particles.pvd").is_some());
         for bad in ["../x.csv", "/etc/passwd", "a/../../b", ""] {
-            assert!(confined(bad).is_none(), "{bad}");
+            assert!(confined_entry(bad).is_none(), "{bad}");
         }
     }
 }

@@ -637,7 +637,17 @@ pub fn calibrate(study: &BayesStudy, opts: &StudyOptions) -> Result<BayesOutcome
     std::fs::create_dir_all(&out)
         .map_err(|e| anyhow::anyhow!("creating {}: {e}", out.display()))?;
     // One study process per output folder (issue 11, defect 5), held until the outputs are out.
-    let _lock = super::lock::StudyLock::acquire(&out, "calibrate", &study.label)?;
+    let _lock = crate::lock::FolderLock::acquire(&out, "calibrate")
+        .map_err(|e| e.into_study(&study.label))?;
+    let mut inputs = vec![("the study file".to_string(), study.path.clone())];
+    for t in &study.targets {
+        inputs.push((
+            format!("the base case of target {}", t.name),
+            t.base.path.clone(),
+        ));
+        inputs.extend(super::case_inputs(&t.base.case));
+    }
+    super::refuse_overwriting_inputs(&study.label, &out, &inputs)?;
     let mut calibrator = Calibrator::new(study.problem(), study.settings.clone()).map_err(|e| {
         StudyFailure::BadInput(StudyError::new(&study.label, "calibration", e.to_string()).into())
     })?;
@@ -1010,8 +1020,8 @@ struct Plots {
 
 fn write_pair(out: &Path, name: &str, svg: &str, png: &[u8]) -> Result<(), StudyFailure> {
     write_text(&out.join(format!("{name}.svg")), svg)?;
-    std::fs::write(out.join(format!("{name}.png")), png)
-        .map_err(|e| anyhow::anyhow!("writing {name}.png: {e}"))?;
+    repose_case::confined::write(out.join(format!("{name}.png")), png)
+        .map_err(|e| anyhow::Error::new(e).context(format!("writing {name}.png")))?;
     Ok(())
 }
 

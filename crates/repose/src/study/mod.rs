@@ -18,7 +18,6 @@
 pub mod analysis;
 pub mod bayes;
 pub mod file;
-pub mod lock;
 pub mod patch;
 pub mod plan;
 pub mod report;
@@ -219,17 +218,86 @@ fn load_base(study: &Study) -> Result<BaseCase, StudyErrors> {
     Ok(base)
 }
 
+/// Refuses a study whose output folder `out` (which exists) would overwrite one of `inputs` (the
+/// study file, its base cases, their meshes and particle files, each with what it is in words):
+/// none may lie in `out/runs` or `out/slurm`, nor in `out` itself with a name of the kinds a
+/// study writes there (`.csv`, `.html`, `.json`, `.svg`, `.png`).
+pub(crate) fn refuse_overwriting_inputs(
+    label: &str,
+    out: &Path,
+    inputs: &[(String, PathBuf)],
+) -> Result<(), StudyErrors> {
+    let Ok(root) = out.canonicalize() else {
+        return Ok(());
+    };
+    for (what, path) in inputs {
+        let Ok(input) = path.canonicalize() else {
+            continue;
+        };
+        let written = input.starts_with(root.join("runs"))
+            || input.starts_with(root.join("slurm"))
+            || (input.parent() == Some(root.as_path())
+                && input
+                    .extension()
+                    .and_then(|e| e.to_str())
+                    .is_some_and(|e| ["csv", "html", "json", "svg", "png"].contains(&e)));
+        if written {
+            return Err(StudyError::new(
+                label,
+                "",
+                format!(
+                    "the output folder {} would hold the study's outputs where {what} is ({}): \
+                     an output may not be an input",
+                    out.display(),
+                    input.display()
+                ),
+            )
+            .with_hint("give the study another --out folder")
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// The files a case reads: its meshes and particle files, each with what it is in words.
+pub(crate) fn case_inputs(case: &repose_case::Case) -> Vec<(String, PathBuf)> {
+    let mut inputs: Vec<(String, PathBuf)> = case
+        .resolved
+        .particle_files
+        .iter()
+        .enumerate()
+        .map(|(i, f)| (format!("particle_files[{i}].file"), PathBuf::from(&f.file)))
+        .collect();
+    for (i, w) in case.resolved.walls.iter().enumerate() {
+        if let Some(m) = &w.mesh {
+            inputs.push((
+                format!("the mesh of walls[{i}] ({})", w.name),
+                PathBuf::from(&m.file),
+            ));
+        }
+    }
+    inputs
+}
+
 /// Creates the output folder and takes its lock (one study process per folder).
 fn lock_out(
     study: &Study,
+    base: &BaseCase,
     opts: &StudyOptions,
     out: &Path,
     command: &str,
-) -> Result<lock::StudyLock, StudyFailure> {
+) -> Result<crate::lock::FolderLock, StudyFailure> {
     let progress = opts.progress;
     let opts_local = scheduler_of(study, opts) == slurm::Scheduler::Local;
     std::fs::create_dir_all(out).map_err(|e| anyhow::anyhow!("creating {}: {e}", out.display()))?;
-    let held = lock::StudyLock::acquire(out, command, &study.label)?;
+    let held = crate::lock::FolderLock::acquire(out, command)
+        .map_err(|e| e.into_study(&study.label))?;
+    let mut inputs = vec![
+        ("the study file".to_string(), study.path.clone()),
+        ("the base case".to_string(), study.base_case.clone()),
+    ];
+    inputs.extend(case_inputs(&base.case));
+    refuse_overwriting_inputs(&study.label, out, &inputs)?;
     // A local study removes the runs' temporary folders, in which Slurm tasks of this study may
     // still be writing.
     if opts_local && !slurm::state_dirs(out).is_empty() {
@@ -260,7 +328,7 @@ fn lock_out(
         }
     }
     // A `--cancel` of an earlier study process stopped that one; this start goes on.
-    let _ = std::fs::remove_file(out.join("slurm").join("cancelled"));
+    let _ = repose_case::confined::remove_file(out.join("slurm").join("cancelled"));
     if let (true, Some(note)) = (progress, &held.taken_over) {
         eprintln!("note: {note}");
     }
@@ -534,7 +602,7 @@ pub fn dry_run(study: &Study, opts: &StudyOptions, mode: Mode) -> Result<String,
 pub fn cancel(study: &Study, opts: &StudyOptions, mode: Mode) -> Result<String, StudyFailure> {
     let out = out_of(study, opts, mode);
     let mut text = slurm::cancel(&out)?;
-    if let Some(h) = lock::holder(&out) {
+    if let Some(h) = crate::lock::holder(&out) {
         text += &format!(
             "\nthe study process {} on {} that follows them stops once it sees the jobs end",
             h.pid, h.host
@@ -589,7 +657,7 @@ pub fn sweep(study: &Study, opts: &StudyOptions) -> Result<SweepOutcome, StudyFa
     checked(study, &base, &points, "study")?;
     let runs = runs_of(&points, study.seed);
     let out = out_of(study, opts, Mode::Sweep);
-    let _lock = lock_out(study, opts, &out, "sweep")?;
+    let _lock = lock_out(study, &base, opts, &out, "sweep")?;
     let batch = batch_options(study, opts, &out, false);
     let runs_path = out.join("runs.csv");
     let on_result = |all: &[Option<RunResult>]| {
@@ -871,7 +939,7 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
     all_points.extend(plan0.validation.clone());
     checked(study, &base, &all_points, "calibration")?;
     let out = out_of(study, opts, Mode::Calibrate);
-    let _lock = lock_out(study, opts, &out, "calibrate")?;
+    let _lock = lock_out(study, &base, opts, &out, "calibrate")?;
     let runs_path = out.join("runs.csv");
 
     // 1. The design.

@@ -19,6 +19,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use repose_case::confined;
 
 use super::file::{StudyError, StudyErrors};
 use super::plan::{BaseCase, Point, Run};
@@ -410,7 +411,7 @@ pub(crate) fn finished(
     remove_temporary: bool,
 ) -> Result<Vec<Option<RunResult>>> {
     let dir = &opts.runs_dir;
-    fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    confined::create_dir(dir).with_context(|| format!("creating {}", dir.display()))?;
     let found: Vec<Found> = runs
         .iter()
         .map(|run| {
@@ -457,7 +458,7 @@ pub(crate) fn finished(
     if remove_temporary {
         // Leftovers of an interrupted study: a run of this batch with a complete checkpoint is
         // kept to resume from it; anything else goes.
-        for entry in fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+        for entry in confined::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
             let entry = entry?;
             let name = entry.file_name().to_string_lossy().into_owned();
             let Some(id) = name.strip_prefix(".tmp-") else {
@@ -469,7 +470,7 @@ pub(crate) fn finished(
                 .any(|(r, f)| r.id == id && *f == Found::Missing)
                 && crate::checkpoint::newest_valid(&entry.path()).is_some();
             if !resumable {
-                fs::remove_dir_all(entry.path())
+                confined::remove_dir_all(entry.path())
                     .with_context(|| format!("removing {}", entry.path().display()))?;
             }
         }
@@ -484,7 +485,7 @@ pub(crate) fn finished(
             Found::Changed(_) | Found::Incomplete => {
                 // Incomplete, or stale where that is allowed: run it again.
                 let folder = dir.join(&run.id);
-                fs::remove_dir_all(&folder)
+                confined::remove_dir_all(&folder)
                     .with_context(|| format!("removing {}", folder.display()))?;
                 done.push(None);
             }
@@ -658,8 +659,11 @@ fn run_one(
     // An interrupted run (its temporary folder kept by `finished`) continues from its newest
     // complete checkpoint; the result is the same bits as a run from zero.
     let resume = crate::checkpoint::newest_valid(&tmp).is_some();
+    if let Err(e) = confined::no_link(&tmp) {
+        return fail(e.to_string());
+    }
     if !resume {
-        let _ = fs::remove_dir_all(&tmp);
+        let _ = confined::remove_dir_all(&tmp);
     }
     let attempt = |case: repose_case::Case, resume: bool| {
         let run_opts = RunOptions {
@@ -669,6 +673,10 @@ fn run_one(
             export_geometry: false,
             resume,
             interrupt: opts.interrupt.clone(),
+            inputs: vec![
+                ("the study file".into(), PathBuf::from(opts.label)),
+                ("the study's base case".into(), base.path.clone()),
+            ],
             ..RunOptions::default()
         };
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| execute(case, &run_opts)))
@@ -679,7 +687,7 @@ fn run_one(
         && e.downcast_ref::<crate::run::ResumeRefused>().is_some()
     {
         // The checkpoint is of another case or build (the study changed): run from zero.
-        let _ = fs::remove_dir_all(&tmp);
+        let _ = confined::remove_dir_all(&tmp);
         outcome = attempt(case, false);
     }
     let outcome = match outcome {
@@ -696,7 +704,7 @@ fn run_one(
     if let Err(e) = write_json_atomic(tmp.join("point.json"), &point_json(point, run, &base.hash)) {
         return fail(format!("writing point.json: {e}"));
     }
-    if let Err(e) = fs::rename(&tmp, &final_dir) {
+    if let Err(e) = confined::rename(&tmp, &final_dir) {
         return fail(format!(
             "renaming {} to {}: {e}",
             tmp.display(),

@@ -27,6 +27,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, anyhow};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use repose_case::confined;
 
 use super::file::{StudyError, StudyErrors};
 use super::plan::{BaseCase, Point, Run};
@@ -583,17 +584,17 @@ impl Batch<'_> {
                 .patched(point, run.seed)
                 .map_err(|e| anyhow!("{}: {e}", run.id))?;
             let case = self.case_file(id);
-            fs::write(&case, text).with_context(|| format!("writing {}", case.display()))?;
+            confined::write(&case, text).with_context(|| format!("writing {}", case.display()))?;
             let tmp = self.tmp(id);
             if !r {
-                let _ = fs::remove_dir_all(&tmp);
+                let _ = confined::remove_dir_all(&tmp);
             }
-            fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+            confined::create_dir(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
         }
         let n = subs.len();
         let name = format!("repose-{}-{n}", self.token);
         let script_path = self.state.join(format!("job-{n:03}.sh"));
-        fs::write(&script_path, self.script(&name, ids, &resume))
+        confined::write(&script_path, self.script(&name, ids, &resume))
             .with_context(|| format!("writing {}", script_path.display()))?;
         subs.push(Submission {
             name: name.clone(),
@@ -762,7 +763,7 @@ pub fn cancel(out_dir: &Path) -> Result<String> {
             state.display()
         ));
     }
-    fs::write(state.join("cancelled"), super::report::utc_now())
+    confined::write(state.join("cancelled"), super::report::utc_now())
         .with_context(|| format!("writing {}", state.join("cancelled").display()))?;
     let mut ids: Vec<String> = subs.iter().filter_map(|s| s.job_id.clone()).collect();
     // A submission whose id was never recorded is found by its name.
@@ -823,7 +824,7 @@ pub fn run_batch(
     let (root, state) = folders_of(&runs_dir);
     let cancel_mark = root.join("slurm").join("cancelled");
     for d in [state.clone(), state.join("cases"), state.join("logs")] {
-        fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
+        confined::create_dir(&d).with_context(|| format!("creating {}", d.display()))?;
     }
     let mut subs = read_submissions(&state)?;
     // One token per study folder, kept across study processes, so that the tasks of an earlier
@@ -833,7 +834,7 @@ pub fn run_batch(
         Ok(t) if !t.trim().is_empty() => t.trim().to_string(),
         _ => {
             let t = token();
-            fs::write(&token_path, &t)
+            confined::write(&token_path, &t)
                 .with_context(|| format!("writing {}", token_path.display()))?;
             t
         }
@@ -1229,7 +1230,7 @@ fn collect(ctx: &Batch<'_>, i: usize, task: Option<&str>) -> Result<RunResult> {
     )
     .with_context(|| format!("writing point.json into {}", tmp.display()))?;
     let final_dir = ctx.runs_dir.join(&run.id);
-    fs::rename(&tmp, &final_dir).with_context(|| {
+    confined::rename(&tmp, &final_dir).with_context(|| {
         format!(
             "renaming {} to {}{}",
             tmp.display(),

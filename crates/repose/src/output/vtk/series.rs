@@ -89,7 +89,7 @@ impl VtkSeries {
             return Err(invalid_input("VTK series prefix \"walls\" is reserved"));
         }
         let dir = dir.as_ref().to_path_buf();
-        std::fs::create_dir_all(&dir)?;
+        repose_case::confined::create_dir(&dir)?;
         let series = VtkSeries {
             dir,
             prefix: prefix.to_owned(),

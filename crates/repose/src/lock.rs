@@ -1,5 +1,5 @@
-//! One study process per output folder. The process that runs a study holds an exclusive lock on
-//! `OUT/.lock` for as long as it runs, and writes into it who holds it: the PID, the host and the
+//! One process per output folder. The process that runs a case (`repose run`) or a study (`repose
+//! sweep`, `repose calibrate`) holds an exclusive lock on `OUT/.lock` for as long as it runs, and writes into it who holds it: the PID, the host and the
 //! start time. A second process on the same folder finds the lock held and refuses (exit 2),
 //! naming the holder. The lock is the operating system's (`flock`, through [`File::try_lock`]):
 //! it is released when the holder ends however it ends, `kill -9` included, so a lock left by a
@@ -11,16 +11,74 @@
 //! The file is never deleted (only emptied on release): deleting it would let a process that
 //! opened the old file and one that creates a new one both hold "the" lock.
 
+//!
+//! A study's runs each run in their own folder inside the study's (`runs/.tmp-ID/`), and each
+//! takes the lock of its own folder.
+
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
-use super::file::{StudyError, StudyErrors};
+use crate::study::file::{StudyError, StudyErrors};
 
-/// Name of the lock file in a study's output folder.
+/// Name of the lock file in an output folder.
 pub const LOCK_FILE: &str = ".lock";
 
-/// Who holds (or held) a study folder.
+/// Why the lock of an output folder was not taken.
+#[derive(Debug)]
+pub enum LockError {
+    /// Another process holds the folder, or a holder on another host cannot be checked: bad
+    /// input (exit 2).
+    Held {
+        /// What holds it.
+        message: String,
+        /// What to do.
+        hint: String,
+    },
+    /// The lock file cannot be used (a symbolic link there is refused as bad input, see
+    /// [`repose_case::confined`]).
+    Io {
+        /// The lock file.
+        path: PathBuf,
+        /// What went wrong.
+        source: std::io::Error,
+    },
+}
+
+impl std::fmt::Display for LockError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LockError::Held { message, hint } => write!(f, "{message}; hint: {hint}"),
+            LockError::Io { path, source } => {
+                write!(f, "cannot use the lock file {}: {source}", path.display())
+            }
+        }
+    }
+}
+
+impl std::error::Error for LockError {}
+
+impl LockError {
+    /// Whether this is bad input (exit 2) rather than an I/O error.
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            LockError::Held { .. } => true,
+            LockError::Io { source, .. } => repose_case::confined::refusal(source).is_some(),
+        }
+    }
+
+    /// The error of the study `label` (a study reports every refusal as its own).
+    pub fn into_study(self, label: &str) -> StudyErrors {
+        match self {
+            LockError::Held { message, hint } => {
+                StudyError::new(label, "", message).with_hint(hint).into()
+            }
+            e @ LockError::Io { .. } => StudyError::new(label, "", e.to_string()).into(),
+        }
+    }
+}
+
+/// Who holds (or held) an output folder.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Holder {
     /// Process id.
@@ -62,33 +120,29 @@ pub fn host_name() -> String {
         .unwrap_or_else(|| "unknown-host".into())
 }
 
-/// The held lock of a study folder; released when dropped.
+/// The held lock of an output folder; released when dropped.
 #[derive(Debug)]
-pub struct StudyLock {
+pub struct FolderLock {
     file: File,
     path: PathBuf,
     /// A note for the user when the lock was taken over from a dead process.
     pub taken_over: Option<String>,
 }
 
-impl StudyLock {
-    /// Takes the lock of `out_dir` (which must exist) for `command`, or says who holds it.
-    pub fn acquire(out_dir: &Path, command: &str, label: &str) -> Result<StudyLock, StudyErrors> {
+impl FolderLock {
+    /// Takes the lock of `out_dir` (which must exist) for `command` (`run`, `sweep`,
+    /// `calibrate`), or says who holds it.
+    ///
+    /// # Errors
+    /// [`LockError::Held`] when another process holds it; [`LockError::Io`] otherwise.
+    pub fn acquire(out_dir: &Path, command: &str) -> Result<FolderLock, LockError> {
         let path = out_dir.join(LOCK_FILE);
-        let io = |e: std::io::Error| {
-            StudyErrors::from(StudyError::new(
-                label,
-                "",
-                format!("cannot use the lock file {}: {e}", path.display()),
-            ))
+        let io = |source: std::io::Error| LockError::Io {
+            path: path.clone(),
+            source,
         };
-        let mut file = OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(&path)
-            .map_err(io)?;
+        let what = if command == "run" { "run" } else { "study" };
+        let mut file = repose_case::confined::open_or_create(&path).map_err(io)?;
         let mut text = String::new();
         let locked = match file.try_lock() {
             Ok(()) => true,
@@ -104,36 +158,30 @@ impl StudyLock {
                 || "another process (it has not written its record yet)".to_string(),
                 |h| h.words(),
             );
-            return Err(StudyError::new(
-                label,
-                "",
-                format!(
-                    "the output folder {} is in use by {who}: two studies on one folder would \
-                     delete each other's runs",
+            return Err(LockError::Held {
+                message: format!(
+                    "the output folder {} is in use by {who}: two processes writing one output \
+                     folder would mix or delete each other's outputs",
                     out_dir.display()
                 ),
-            )
-            .with_hint("wait for it to end, stop it, or give this study another --out folder")
-            .into());
+                hint: format!("wait for it to end, stop it, or give this {what} another --out folder"),
+            });
         }
         let taken_over = match &previous {
             Some(h) if h.host != here => {
-                return Err(StudyError::new(
-                    label,
-                    "",
-                    format!(
+                return Err(LockError::Held {
+                    message: format!(
                         "the output folder {} was locked by {}, another host: whether that \
                          process still runs cannot be checked from {here}",
                         out_dir.display(),
                         h.words()
                     ),
-                )
-                .with_hint(format!(
-                    "if no study runs on {} for this folder, delete {} and start again",
-                    h.host,
-                    path.display()
-                ))
-                .into());
+                    hint: format!(
+                        "if no {what} runs on {} for this folder, delete {} and start again",
+                        h.host,
+                        path.display()
+                    ),
+                });
             }
             Some(h) if h.pid == std::process::id() => None,
             Some(h) => Some(format!(
@@ -146,7 +194,7 @@ impl StudyLock {
         let record = serde_json::json!({
             "pid": std::process::id(),
             "host": here,
-            "started": super::report::utc_now(),
+            "started": crate::study::report::utc_now(),
             "command": command,
         });
         let write = |file: &mut File| -> std::io::Result<()> {
@@ -156,7 +204,7 @@ impl StudyLock {
             file.sync_data()
         };
         write(&mut file).map_err(io)?;
-        Ok(StudyLock {
+        Ok(FolderLock {
             file,
             path,
             taken_over,
@@ -169,7 +217,7 @@ impl StudyLock {
     }
 }
 
-impl Drop for StudyLock {
+impl Drop for FolderLock {
     fn drop(&mut self) {
         // Empty, not deleted (see the module's documentation); the lock goes with the file.
         let _ = self.file.set_len(0);
@@ -180,6 +228,7 @@ impl Drop for StudyLock {
 /// Who holds the lock of `out_dir` now, if anyone (for `--dry-run` and `--cancel`).
 pub fn holder(out_dir: &Path) -> Option<Holder> {
     let path = out_dir.join(LOCK_FILE);
+    repose_case::confined::no_link(&path).ok()?;
     let file = OpenOptions::new().read(true).write(true).open(&path).ok()?;
     match file.try_lock() {
         Ok(()) => {
@@ -202,11 +251,11 @@ mod tests {
     fn a_second_lock_on_one_folder_is_refused_naming_the_holder() {
         let dir = std::env::temp_dir().join(format!("repose-lock-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let first = StudyLock::acquire(&dir, "sweep", "s.toml").unwrap();
+        let first = FolderLock::acquire(&dir, "sweep").unwrap();
         assert!(first.taken_over.is_none());
         // flock locks belong to the open file description: a second open in this process is
         // refused as another process would be.
-        let e = StudyLock::acquire(&dir, "sweep", "s.toml")
+        let e = FolderLock::acquire(&dir, "sweep")
             .unwrap_err()
             .to_string();
         assert!(
@@ -220,7 +269,7 @@ mod tests {
         // A record of a dead process on this host is taken over with a note.
         let dead = serde_json::json!({"pid": 999_999_999u64, "host": host_name(), "started": "x", "command": "sweep"});
         std::fs::write(dir.join(LOCK_FILE), dead.to_string()).unwrap();
-        let again = StudyLock::acquire(&dir, "sweep", "s.toml").unwrap();
+        let again = FolderLock::acquire(&dir, "sweep").unwrap();
         assert!(
             again
                 .taken_over
@@ -234,7 +283,7 @@ mod tests {
         let other =
             serde_json::json!({"pid": 12, "host": "elsewhere", "started": "x", "command": "sweep"});
         std::fs::write(dir.join(LOCK_FILE), other.to_string()).unwrap();
-        let e = StudyLock::acquire(&dir, "sweep", "s.toml")
+        let e = FolderLock::acquire(&dir, "sweep")
             .unwrap_err()
             .to_string();
         assert!(e.contains("another host") && e.contains("elsewhere"), "{e}");
