@@ -25,7 +25,8 @@ use repose_dem::timestep::rayleigh_time;
 use repose_dem::walls::{Cone, Cylinder, Disk, Plane, Side, WallGeometry, WallRotation};
 use repose_dem::world::{BodyState, ContactMass, Removal, Wall, World};
 
-use crate::csv::{CsvSphere, read_particle_file};
+use crate::csv::{CsvSphere, read_particle_file_fingerprinted};
+use crate::files::InputFile;
 use crate::document::{index, join};
 use crate::errors::{CaseError, ErrorKind};
 use crate::experiment::{ExpandInputs, Experiment};
@@ -147,6 +148,9 @@ pub struct Case {
     pub output: OutputSettings,
     /// Warnings: things that run, but probably not as meant. One line each.
     pub warnings: Vec<String>,
+    /// The files the case read besides the case file (meshes, particle files), by their paths
+    /// as written in it, with what each held when read.
+    pub inputs: BTreeMap<String, InputFile>,
     /// The case with every default filled in, all values SI, paths as read.
     pub resolved: CaseFile,
     /// [`Self::resolved`] as TOML, with a header giving the derived time step.
@@ -535,12 +539,19 @@ pub(crate) fn build(
     // The key and file of each of `csv_particles`, for messages.
     let mut csv_sources: Vec<(String, String)> = Vec::new();
     let mut resolved_files = Vec::new();
+    // The files read besides the case file, by their paths as written.
+    let mut input_files: BTreeMap<String, InputFile> = BTreeMap::new();
     for (i, f) in &p.particle_files {
         let key = join(&index("particle_files", *i), "file");
         let path = base_dir.join(&f.file);
         resolved_files.push(path.display().to_string());
-        match read_particle_file(&path, &key) {
-            Ok(spheres) => {
+        match read_particle_file_fingerprinted(&path, &key) {
+            Ok((spheres, fingerprint)) => {
+                input_files.entry(f.file.clone()).or_insert_with(|| InputFile {
+                    key: key.clone(),
+                    path: path.clone(),
+                    fingerprint,
+                });
                 if let Some(&m) = material_id.get(f.material.as_str()) {
                     csv_sources.extend(std::iter::repeat_n(
                         (key.clone(), path.display().to_string()),
@@ -665,7 +676,7 @@ pub(crate) fn build(
         if let Some(m) = &w.mesh {
             resolved_meshes.insert(*i, base_dir.join(&m.file).display().to_string());
         }
-        let Some(geometry) = wall_geometry(*i, w, base_dir, out) else {
+        let Some(geometry) = wall_geometry(*i, w, base_dir, &mut input_files, out) else {
             continue;
         };
         let Some(&material) = material_id.get(w.material.as_str()) else {
@@ -1150,6 +1161,7 @@ pub(crate) fn build(
         experiment,
         output,
         warnings: Vec::new(),
+        inputs: input_files,
         resolved,
         resolved_toml: format!("{header}\n{body}"),
     })
@@ -1440,10 +1452,12 @@ fn dvec(v: [f64; 3]) -> DVec3 {
 }
 
 /// The geometry of a wall with exactly one geometry key.
+/// A mesh file read is added to `inputs`.
 fn wall_geometry(
     i: usize,
     w: &WallSpec,
     base_dir: &Path,
+    inputs: &mut BTreeMap<String, InputFile>,
     out: &mut Problems<'_, '_>,
 ) -> Option<WallGeometry> {
     let key = index("walls", i);
@@ -1484,8 +1498,15 @@ fn wall_geometry(
         )
     } else if let Some(g) = &w.mesh {
         let path = base_dir.join(&g.file);
-        return match crate::stl::load_stl(&path, g.scale) {
-            Ok(mesh) => Some(WallGeometry::Mesh(mesh)),
+        return match crate::stl::load_stl_fingerprinted(&path, g.scale) {
+            Ok((mesh, fingerprint)) => {
+                inputs.entry(g.file.clone()).or_insert_with(|| InputFile {
+                    key: join(&join(&key, "mesh"), "file"),
+                    path: path.clone(),
+                    fingerprint,
+                });
+                Some(WallGeometry::Mesh(mesh))
+            }
             Err(e) => {
                 let mut err = out.doc.error(
                     ErrorKind::MeshFile,

@@ -10,7 +10,7 @@ use std::path::Path;
 use glam::DVec3;
 
 use crate::errors::{CaseError, ErrorKind, Location, nearest};
-use crate::files::{MAX_PARTICLE_FILE_BYTES, read_capped};
+use crate::files::{Fingerprint, MAX_PARTICLE_FILE_BYTES, read_capped};
 
 /// The columns of a particle file, in the order of `bench/column-10k.csv`.
 pub const COLUMNS: [&str; 10] = ["x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz", "radius"];
@@ -35,6 +35,17 @@ pub struct CsvSphere {
 
 /// Reads the particle file at `path`; `key` is the case-file key that names it, for messages.
 pub fn read_particle_file(path: &Path, key: &str) -> Result<Vec<CsvSphere>, Vec<CaseError>> {
+    read_particle_file_fingerprinted(path, key).map(|(spheres, _)| spheres)
+}
+
+/// As [`read_particle_file`], with the [`Fingerprint`] of the bytes the rows were read from.
+///
+/// # Errors
+/// Every problem, each naming the file (and the line where there is one).
+pub fn read_particle_file_fingerprinted(
+    path: &Path,
+    key: &str,
+) -> Result<(Vec<CsvSphere>, Fingerprint), Vec<CaseError>> {
     let file = path.display().to_string();
     let error = |line: Option<usize>, message: String, hint: Option<String>| CaseError {
         kind: ErrorKind::ParticleFile,
@@ -66,7 +77,9 @@ pub fn read_particle_file(path: &Path, key: &str) -> Result<Vec<CsvSphere>, Vec<
             return Err(vec![err]);
         }
     };
-    parse_particle_csv(&text, &file, key)
+    // The text is the file's bytes unchanged (they are UTF-8).
+    let fingerprint = Fingerprint::of(text.as_bytes());
+    parse_particle_csv(&text, &file, key).map(|spheres| (spheres, fingerprint))
 }
 
 /// Reads the text of a particle file; `file` and `key` name it in messages.

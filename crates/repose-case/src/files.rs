@@ -14,7 +14,10 @@
 
 use std::fs::File;
 use std::io::Read;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 
 /// Largest case file read [bytes].
 pub const MAX_CASE_FILE_BYTES: u64 = 16 << 20;
@@ -82,6 +85,85 @@ pub fn read_capped(path: &Path, cap: u64, what: &'static str) -> Result<Vec<u8>,
     Ok(buffer)
 }
 
+/// What a file held when it was read: its length and its SHA-256, to tell later whether it
+/// changed (a resumed run or study refuses a mesh or particle file that did).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Fingerprint {
+    /// Length [bytes].
+    pub bytes: u64,
+    /// SHA-256 of the content, in lower-case hex.
+    pub sha256: String,
+}
+
+impl Fingerprint {
+    /// The fingerprint of `content`.
+    pub fn of(content: &[u8]) -> Self {
+        Self {
+            bytes: content.len() as u64,
+            sha256: hex(&Sha256::digest(content)),
+        }
+    }
+
+    /// The fingerprint of the file at `path` as it is now, read through `cap` as [`read_capped`]
+    /// reads it, but streamed (not held in memory).
+    ///
+    /// # Errors
+    /// As [`read_capped`].
+    pub fn of_file(path: &Path, cap: u64) -> Result<Self, CappedReadError> {
+        let file = File::open(path)?;
+        if file.metadata()?.is_dir() {
+            return Err(std::io::Error::other("it is a folder, not a file").into());
+        }
+        let mut hasher = Sha256::new();
+        let mut reader = file.take(cap.saturating_add(1));
+        let mut buffer = vec![0u8; 1 << 16];
+        let mut bytes = 0u64;
+        loop {
+            let n = match reader.read(&mut buffer) {
+                Ok(0) => break,
+                Ok(n) => n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(e.into()),
+            };
+            hasher.update(&buffer[..n]);
+            bytes += n as u64;
+        }
+        if bytes > cap {
+            return Err(CappedReadError::TooLarge {
+                cap,
+                what: "an input file",
+            });
+        }
+        Ok(Self {
+            bytes,
+            sha256: hex(&hasher.finalize()),
+        })
+    }
+}
+
+/// Bytes as lower-case hex.
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// A file a case reads besides the case file itself (an STL mesh, a particle file).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct InputFile {
+    /// The first case-file key that names it (`walls[0].mesh.file`).
+    pub key: String,
+    /// The path it was read from (the case folder joined with the path as written).
+    pub path: PathBuf,
+    /// What it held when the case was read.
+    pub fingerprint: Fingerprint,
+}
+
+/// The largest input file a case reads [bytes]: the largest of the caps of its kinds.
+pub const MAX_INPUT_FILE_BYTES: u64 = if MAX_MESH_FILE_BYTES > MAX_PARTICLE_FILE_BYTES {
+    MAX_MESH_FILE_BYTES
+} else {
+    MAX_PARTICLE_FILE_BYTES
+};
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -115,6 +197,25 @@ mod tests {
         assert!(
             matches!(&missing, CappedReadError::Io(e) if e.kind() == std::io::ErrorKind::NotFound)
         );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_fingerprint_is_the_length_and_the_sha256() {
+        // The SHA-256 of "abc" (FIPS 180-2, appendix B.1).
+        let abc = Fingerprint::of(b"abc");
+        assert_eq!(abc.bytes, 3);
+        assert_eq!(
+            abc.sha256,
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+        let dir = std::env::temp_dir().join(format!("repose-fingerprint-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("abc.txt");
+        std::fs::write(&path, b"abc").unwrap();
+        assert_eq!(Fingerprint::of_file(&path, 3).unwrap(), abc);
+        assert!(Fingerprint::of_file(&path, 2).unwrap_err().is_too_large());
+        assert!(Fingerprint::of_file(&dir, 100).is_err());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

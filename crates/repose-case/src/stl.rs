@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 use repose_dem::walls::{GeometryError, TriMesh, is_degenerate_triangle};
 
-use crate::files::{CappedReadError, MAX_MESH_FILE_BYTES, bytes, read_capped};
+use crate::files::{CappedReadError, Fingerprint, MAX_MESH_FILE_BYTES, bytes, read_capped};
 
 /// Why an STL file could not be loaded. Every message names the file.
 #[derive(Debug, thiserror::Error)]
@@ -57,6 +57,17 @@ pub enum StlError {
 /// happens to begin with `solid`, as some CAD exporters write. Identical vertices are merged.
 /// Triangles of zero area, common in exported files, are dropped: they add no surface.
 pub fn load_stl(path: &Path, scale: f64) -> Result<TriMesh, StlError> {
+    load_stl_fingerprinted(path, scale).map(|(mesh, _)| mesh)
+}
+
+/// As [`load_stl`], with the [`Fingerprint`] of the bytes the mesh was read from.
+///
+/// # Errors
+/// A [`StlError`] naming `path`.
+pub fn load_stl_fingerprinted(
+    path: &Path,
+    scale: f64,
+) -> Result<(TriMesh, Fingerprint), StlError> {
     let path_buf = || path.to_path_buf();
     if !(scale.is_finite() && scale > 0.0) {
         return Err(StlError::BadScale {
@@ -77,7 +88,8 @@ pub fn load_stl(path: &Path, scale: f64) -> Result<TriMesh, StlError> {
             cap,
         },
     })?;
-    parse_stl(bytes, scale, path)
+    let fingerprint = Fingerprint::of(&bytes);
+    parse_stl(bytes, scale, path).map(|mesh| (mesh, fingerprint))
 }
 
 /// Reads the bytes of an STL file as a mesh, multiplying its coordinates by `scale` [m per file

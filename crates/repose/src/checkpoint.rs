@@ -1,14 +1,14 @@
 //! Checkpoints: the whole state of a run in one file, to continue it later with
 //! `repose run --resume` and the same bits as a run that was never stopped.
 //!
-//! Format version 2 (docs/case-file.md, "Checkpoints"; version 1 had no resting columns), all
-//! integers little-endian:
+//! Format version 3 (docs/case-file.md, "Checkpoints"; version 1 had no resting columns, version
+//! 2 no fingerprints of the inputs and the outputs), all integers little-endian:
 //!
 //! | bytes | content |
 //! |---|---|
 //! | 8 | magic `REPOSECK` |
 //! | 4 | format version (u32) |
-//! | 8 + n | header: length (u64), then JSON: build, resolved case, time, step, the run's own state |
+//! | 8 + n | header: length (u64), then JSON: build, resolved case, the fingerprints of the files it read, time, step, the run's own state (with where its outputs stood) |
 //! | 8 + m | engine state: length (u64), then the fields of [`repose_dem::state`] in their order |
 //! | 4 | CRC-32 (IEEE) of everything before it |
 //!
@@ -22,15 +22,19 @@
 //! Files are `DIR/checkpoints/step-NNNNNNNNNNNN.ckpt`, written to a temporary name and renamed
 //! into place (so a killed writer leaves no partial checkpoint under a real name); the newest two
 //! are kept. [`newest_valid`] skips a file whose checksum or structure does not verify, so a
-//! truncated or damaged newest checkpoint falls back to the previous one.
+//! truncated or damaged newest checkpoint falls back to the previous one. Only a regular file is
+//! read as a checkpoint (a pipe, a device or a symbolic link under a checkpoint's name is
+//! skipped without being opened for reading), and no more of it than [`max_bytes`].
 
+use std::collections::BTreeMap;
 use std::fs;
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 use bytemuck::Pod;
 use rand_pcg::Pcg64;
 use repose_dem::state::{StateError, StateVisitor};
+use repose_case::files::{Fingerprint, bytes as byte_words};
 use repose_dem::stepper::Simulation;
 use serde::{Deserialize, Serialize};
 
@@ -38,7 +42,7 @@ use serde::{Deserialize, Serialize};
 pub const MAGIC: &[u8; 8] = b"REPOSECK";
 
 /// The version of the format; a checkpoint of another version is not read.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 /// The folder of the checkpoints inside a run's output folder.
 pub const FOLDER: &str = "checkpoints";
@@ -53,6 +57,9 @@ pub struct Header {
     pub build: String,
     /// The resolved case it belongs to (`case.resolved.toml`).
     pub case: String,
+    /// What each file the case read held (meshes, particle files: `Case::inputs`), by its path
+    /// as written in the case.
+    pub inputs: BTreeMap<String, Fingerprint>,
     /// Simulated time [s].
     pub time: f64,
     /// Steps taken.
@@ -264,12 +271,84 @@ pub fn write(out_dir: &Path, header: &Header, sim: &mut Simulation) -> std::io::
     Ok(path)
 }
 
-/// Reads and verifies the checkpoint at `path`: magic, version, checksum, header.
+/// The most of a file read as a checkpoint [bytes]: the memory available to the process
+/// ([`repose_case::memory::available`]: a checkpoint holds the engine's state, which had to fit
+/// in it, and is read whole), or [`repose_case::memory::FALLBACK_LIMIT_BYTES`] where that cannot
+/// be read.
+pub fn max_bytes() -> u64 {
+    repose_case::memory::available()
+        .map_or(repose_case::memory::FALLBACK_LIMIT_BYTES, |a| a.bytes)
+}
+
+/// The bytes of the file at `path` if it is a regular file of at most `cap` bytes: a symbolic
+/// link, a pipe or a device is refused before it is opened for reading, and the file is opened
+/// without following links and without waiting for a writer, and checked again once open.
+fn read_regular(path: &Path, cap: u64) -> Result<Vec<u8>, String> {
+    use std::os::unix::fs::OpenOptionsExt;
+    let meta = fs::symlink_metadata(path).map_err(|e| format!("cannot read it: {e}"))?;
+    let kind = |t: fs::FileType| {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_symlink() {
+            "a symbolic link"
+        } else if t.is_dir() {
+            "a folder"
+        } else if t.is_fifo() {
+            "a named pipe"
+        } else if t.is_char_device() || t.is_block_device() {
+            "a device"
+        } else if t.is_socket() {
+            "a socket"
+        } else {
+            "not a regular file"
+        }
+    };
+    let not_regular = |t: fs::FileType| {
+        format!(
+            "it is {}, not a regular file as repose writes checkpoints",
+            kind(t)
+        )
+    };
+    if !meta.file_type().is_file() {
+        return Err(not_regular(meta.file_type()));
+    }
+    let file = fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
+        .open(path)
+        .map_err(|e| format!("cannot read it: {e}"))?;
+    let meta = file.metadata().map_err(|e| format!("cannot read it: {e}"))?;
+    if !meta.file_type().is_file() {
+        return Err(not_regular(meta.file_type()));
+    }
+    let too_large = || {
+        format!(
+            "it is larger than the {} a checkpoint may have here (the memory available)",
+            byte_words(cap)
+        )
+    };
+    if meta.len() > cap {
+        return Err(too_large());
+    }
+    let mut bytes = Vec::new();
+    bytes
+        .try_reserve_exact(usize::try_from(meta.len()).unwrap_or(usize::MAX))
+        .map_err(|_| too_large())?;
+    file.take(cap.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(|e| format!("cannot read it: {e}"))?;
+    if bytes.len() as u64 > cap {
+        return Err(too_large());
+    }
+    Ok(bytes)
+}
+
+/// Reads and verifies the checkpoint at `path`: a regular file of at most [`max_bytes`], magic,
+/// version, checksum, header.
 ///
 /// # Errors
 /// A sentence on what is wrong with the file.
 pub fn read(path: &Path) -> Result<Checkpoint, String> {
-    let bytes = fs::read(path).map_err(|e| format!("cannot read it: {e}"))?;
+    let bytes = read_regular(path, max_bytes())?;
     if bytes.len() < 8 + 4 + 8 + 8 + 4 || &bytes[..8] != MAGIC {
         return Err("it is not a repose checkpoint (or it is truncated)".into());
     }

@@ -74,6 +74,10 @@ pub struct Summary {
     pub outputs: Vec<String>,
     /// Warnings from the case.
     pub warnings: Vec<String>,
+    /// The files the case read besides the case file (meshes, particle files), by their paths
+    /// as written in it: each file's length and SHA-256 when it was read (absent when none).
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub inputs: std::collections::BTreeMap<String, repose_case::files::Fingerprint>,
     /// What each factory inserted, and whether it fell behind its rate.
     pub factories: Vec<serde_json::Value>,
     /// What each sink deleted.

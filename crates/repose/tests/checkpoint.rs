@@ -717,3 +717,260 @@ fn altered_engine_states_are_refused_or_resumed_never_a_panic() {
     assert_eq!(refused + resumed, 40);
     assert!(refused > 0, "no alteration was caught");
 }
+
+/// A glass ball from a particle file (`balls.csv`) dropped onto a mesh floor (`floor.stl`, in
+/// millimetres): a case that reads two files besides itself.
+const MESH_DROP: &str = r#"
+[simulation]
+duration = 0.05
+time_step = "auto"
+seed = 1
+[contact]
+tangential = "mindlin-no-slip"
+rolling = "constant-torque"
+[materials.glass]
+density = "2500 kg/m^3"
+youngs_modulus = "10 MPa"
+poisson_ratio = 0.25
+[materials.steel]
+density = "7900 kg/m^3"
+youngs_modulus = "193 GPa"
+poisson_ratio = 0.3
+[[interactions]]
+materials = ["glass", "glass"]
+restitution = 0.8
+sliding_friction = 0.4
+rolling_friction = 0.01
+[[interactions]]
+materials = ["glass", "steel"]
+restitution = 0.6
+sliding_friction = 0.3
+rolling_friction = 0.01
+[[particle_files]]
+file = "balls.csv"
+material = "glass"
+[[walls]]
+name = "floor"
+material = "steel"
+mesh = { file = "floor.stl", scale = 0.001 }
+[output]
+states = { every = 0.01 }
+"#;
+
+/// An ASCII STL square floor 80 mm wide at height `z` [mm], of two triangles.
+fn floor_stl(z: f64) -> String {
+    let facet = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| {
+        let v = |p: [f64; 2]| format!("      vertex {} {} {z}\n", p[0], p[1]);
+        format!(
+            "  facet normal 0 0 1\n    outer loop\n{}{}{}    endloop\n  endfacet\n",
+            v(a),
+            v(b),
+            v(c)
+        )
+    };
+    format!(
+        "solid floor\n{}{}endsolid floor\n",
+        facet([-40.0, -40.0], [40.0, -40.0], [40.0, 40.0]),
+        facet([-40.0, -40.0], [40.0, 40.0], [-40.0, 40.0])
+    )
+}
+
+/// `repose run CASE --out OUT` with `extra`, as the command line runs it.
+fn run_cli(case: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec!["run", case.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"];
+    args.extend_from_slice(extra);
+    repose(&args)
+}
+
+/// The reproduction of a mesh changed between `--stop-at` and `--resume`: the run resumed
+/// silently with the new floor (its ball ended 9.06 mm up instead of 6.02). The files a case
+/// reads are fingerprinted in the checkpoint and in summary.json; a mesh or particle file that
+/// changed is refused with exit 2 naming it, and the run resumes once it is back as it was.
+#[test]
+fn a_mesh_or_particle_file_changed_between_stop_and_resume_is_refused() {
+    let dir = temp("inputs-changed");
+    let case = write_case(&dir, "drop", MESH_DROP);
+    let floor = floor_stl(0.0);
+    fs::write(dir.join("floor.stl"), &floor).unwrap();
+    let balls = "x,y,z,vx,vy,vz,wx,wy,wz,radius\n0,0,0.01,0,0,0,0,0,0,0.005\n";
+    fs::write(dir.join("balls.csv"), balls).unwrap();
+    let whole = dir.join("whole");
+    let o = run_cli(&case, &whole, &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let inputs = &json(&whole.join("summary.json"))["inputs"];
+    assert_eq!(inputs["floor.stl"]["bytes"], floor.len() as u64, "{inputs:#}");
+    assert_eq!(inputs["balls.csv"]["bytes"], balls.len() as u64, "{inputs:#}");
+    for f in ["floor.stl", "balls.csv"] {
+        let sha = inputs[f]["sha256"].as_str().unwrap();
+        assert!(sha.len() == 64 && sha.bytes().all(|b| b.is_ascii_hexdigit()), "{sha}");
+    }
+
+    let out = dir.join("out");
+    let o = run_cli(&case, &out, &["--stop-at", "0.01"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    // The floor raised by 3 mm: the resolved case (which holds its path) is the same.
+    fs::write(dir.join("floor.stl"), floor_stl(3.0)).unwrap();
+    let o = run_cli(&case, &out, &["--resume"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("floor.stl") && t.contains("walls[0].mesh.file") && t.contains("changed"),
+        "{t}"
+    );
+    assert_eq!(json(&out.join("summary.json"))["status"], "interrupted");
+    fs::write(dir.join("floor.stl"), &floor).unwrap();
+    // A comment added to the particle file changes no row, but the file is not the one read.
+    fs::write(dir.join("balls.csv"), format!("# moved\n{balls}")).unwrap();
+    let o = run_cli(&case, &out, &["--resume"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("balls.csv") && text(&o).contains("changed"), "{}", text(&o));
+    fs::write(dir.join("balls.csv"), balls).unwrap();
+    let o = run_cli(&case, &out, &["--resume"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_same_outputs(&whole, &out);
+}
+
+/// The two reproductions of a resume that trusted its outputs: a states.csv replaced by a longer
+/// file kept its garbage prefix, and a deleted `vtk/` resumed to "completed" with frames missing
+/// from particles.pvd. Both are refused with exit 2 naming the output, before anything is
+/// written; put back, the run resumes to the uninterrupted run's bytes.
+#[test]
+fn a_resume_refuses_outputs_changed_since_the_checkpoint() {
+    let dir = temp("outputs-changed");
+    let case = write_case(&dir, "rain", RAIN);
+    let whole = dir.join("whole");
+    execute(load(&case), &options(&whole, 2)).unwrap();
+    let out = dir.join("out");
+    let o = run_cli(&case, &out, &["--stop-at", "0.07"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let states = out.join("states.csv");
+    let kept = fs::read(&states).unwrap();
+    fs::write(&states, vec![b'#'; kept.len() + 4000]).unwrap();
+    let o = run_cli(&case, &out, &["--resume"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let t = text(&o);
+    assert!(t.contains("states.csv") && t.contains("not as the checkpoint left it"), "{t}");
+    assert_eq!(json(&out.join("summary.json"))["status"], "interrupted");
+    // A states.csv cut short is refused too.
+    fs::write(&states, &kept[..kept.len() - 10]).unwrap();
+    let o = run_cli(&case, &out, &["--resume"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    fs::write(&states, &kept).unwrap();
+
+    fs::rename(out.join("vtk"), dir.join("vtk-moved")).unwrap();
+    let o = run_cli(&case, &out, &["--resume"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let t = text(&o);
+    assert!(t.contains("vtk") && t.contains("missing"), "{t}");
+    assert!(!out.join("vtk").exists(), "the refused resume made a new series");
+    fs::rename(dir.join("vtk-moved"), out.join("vtk")).unwrap();
+    // One frame gone is enough.
+    let frame = out.join("vtk/particles_000001.vtu");
+    let bytes = fs::read(&frame).unwrap();
+    fs::remove_file(&frame).unwrap();
+    let o = run_cli(&case, &out, &["--resume"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("particles_000001.vtu is missing"), "{}", text(&o));
+    fs::write(&frame, bytes).unwrap();
+
+    let o = run_cli(&case, &out, &["--resume"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_same_outputs(&whole, &out);
+}
+
+/// `repose run` with `args`, killed (and the test failed) if it has not ended within `limit`:
+/// a resume that blocks fails rather than hangs.
+fn repose_within(args: &[&str], limit: Duration) -> std::process::Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_repose"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let o = child.wait_with_output().unwrap();
+            panic!("repose {args:?} ran past {limit:?}: {}", text(&o));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// The reproduction of a named pipe as the newest checkpoint, which blocked `--resume` (and
+/// swallowed the first SIGTERM), and of a checkpoint linked to /dev/zero, read until memory ran
+/// out. Only regular files are read as checkpoints, and none beyond the memory available: each
+/// is skipped with a warning and the run resumes from the newest valid one, within seconds.
+#[test]
+fn a_pipe_a_device_or_a_huge_file_as_the_newest_checkpoint_is_skipped() {
+    let dir = temp("not-regular");
+    let case = write_case(
+        &dir,
+        "rain",
+        &format!("{RAIN}checkpoint = {{ every = 0.02 }}\n"),
+    );
+    let whole = dir.join("whole");
+    execute(load(&case), &options(&whole, 1)).unwrap();
+    let out = dir.join("out");
+    let o = run_cli(&case, &out, &["--stop-at", "0.07"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let folder = out.join("checkpoints");
+    let pipe = folder.join("step-999999999999.ckpt");
+    let made = Command::new("mkfifo").arg(&pipe).status().unwrap();
+    assert!(made.success());
+    std::os::unix::fs::symlink("/dev/zero", folder.join("step-999999999998.ckpt")).unwrap();
+    // A sparse file one byte beyond the cap: refused by its length, not read.
+    let huge = fs::File::create(folder.join("step-999999999997.ckpt")).unwrap();
+    huge.set_len(repose::checkpoint::max_bytes() + 1).unwrap();
+    drop(huge);
+    let args = [
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--resume",
+        "-q",
+    ];
+    let o = repose_within(&args, Duration::from_secs(60));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let t = text(&o);
+    for why in ["a named pipe", "a symbolic link", "larger than"] {
+        assert!(t.contains(why), "no warning with '{why}': {t}");
+    }
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["status"], "completed");
+    assert_eq!(s["resumed_at"].as_array().map(Vec::len), Some(1), "{s:#}");
+    assert_same_outputs_but_warnings(&whole, &out);
+}
+
+/// The reproduction of another case's checkpoint as the newest in the folder, which refused a
+/// resume although a valid older checkpoint of this case was there: the resume goes on from
+/// that one, with a warning naming the skipped file; only when none fits is it refused.
+#[test]
+fn another_cases_newest_checkpoint_is_skipped_for_this_cases_older_one() {
+    let dir = temp("other-newest");
+    let case = write_case(&dir, "rain", RAIN);
+    let whole = dir.join("whole");
+    execute(load(&case), &options(&whole, 1)).unwrap();
+    let out = dir.join("out");
+    let o = run_cli(&case, &out, &["--stop-at", "0.04"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let other_case = write_case(&dir, "other", &RAIN.replace("seed = 7", "seed = 8"));
+    let other = dir.join("other-out");
+    let o = run_cli(&other_case, &other, &["--stop-at", "0.08"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let theirs = repose::checkpoint::list(&other)[0].clone();
+    let planted = out.join("checkpoints").join(theirs.file_name().unwrap());
+    fs::copy(&theirs, &planted).unwrap();
+    assert_eq!(repose::checkpoint::list(&out)[0], planted);
+    let o = run_cli(&case, &out, &["--resume"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains(&planted.display().to_string()) && t.contains("another case"),
+        "{t}"
+    );
+    assert_same_outputs_but_warnings(&whole, &out);
+}

@@ -1101,3 +1101,75 @@ fn an_interrupted_run_resumes_from_its_checkpoint() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The reproduction of a resumed sweep that averaged runs of an old and a new mesh: a sweep of
+/// the ball case over a mesh floor (`floor.stl`), one of its runs not finished (its folder gone,
+/// as when the sweep was stopped before it), the floor raised by 3 mm, and the sweep started
+/// again. Each run's summary.json records what its mesh held; the sweep refuses (exit 2, naming
+/// the file) before it runs or deletes anything, and goes on once the mesh is back.
+#[test]
+fn a_resumed_sweep_refuses_a_mesh_changed_since_its_runs_read_it() {
+    let dir = temp("mesh-changed");
+    let floor = |z: f64| {
+        let v = |x: f64, y: f64| format!("      vertex {x} {y} {z}\n");
+        let facet = |a: String, b: String, c: String| {
+            format!("  facet normal 0 0 1\n    outer loop\n{a}{b}{c}    endloop\n  endfacet\n")
+        };
+        format!(
+            "solid floor\n{}{}endsolid floor\n",
+            facet(v(-40.0, -40.0), v(40.0, -40.0), v(40.0, 40.0)),
+            facet(v(-40.0, -40.0), v(40.0, 40.0), v(-40.0, 40.0))
+        )
+    };
+    let plate = r#"disk = { centre = [0.0, 0.0, 0.0], normal = [0.0, 0.0, 1.0], radius = "100 mm" }"#;
+    let base = std::fs::read_to_string(ball_case()).unwrap();
+    assert!(base.contains(plate));
+    let case = dir.join("ball.toml");
+    std::fs::write(
+        &case,
+        base.replace(plate, r#"mesh = { file = "floor.stl", scale = 0.001 }"#),
+    )
+    .unwrap();
+    std::fs::write(dir.join("floor.stl"), floor(0.0)).unwrap();
+    let study = dir.join("mesh.toml");
+    std::fs::write(
+        &study,
+        r#"[study]
+name = "mesh"
+base_case = "ball.toml"
+response = "kinetic_energy"
+jobs = 1
+[[study.parameters]]
+name = "e"
+path = "interactions[glass,steel].restitution"
+values = [0.5, 0.9]
+"#,
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = study_command("sweep", &study, &out, &["-q"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let runs = out.join("runs");
+    let recorded = json(&runs.join("p000-r00/summary.json"));
+    assert_eq!(
+        recorded["inputs"]["floor.stl"]["bytes"],
+        floor(0.0).len() as u64,
+        "{recorded:#}"
+    );
+    std::fs::remove_dir_all(runs.join("p001-r00")).unwrap();
+    std::fs::write(dir.join("floor.stl"), floor(3.0)).unwrap();
+    let o = study_command("sweep", &study, &out, &["-q"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("p000-r00") && t.contains("floor.stl") && t.contains("changed"),
+        "{t}"
+    );
+    assert!(runs.join("p000-r00/summary.json").exists(), "a run was deleted");
+    assert!(!runs.join("p001-r00").exists(), "a run was made with the new mesh");
+    std::fs::write(dir.join("floor.stl"), floor(0.0)).unwrap();
+    let o = study_command("sweep", &study, &out, &["-q"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(json(&out.join("study.json"))["runs"]["executed"], 1);
+    let _ = std::fs::remove_dir_all(&dir);
+}

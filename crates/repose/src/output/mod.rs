@@ -14,7 +14,7 @@
 pub mod states;
 pub mod vtk;
 
-pub use states::{STATES_HEADER, StatesWriter};
+pub use states::{Prefix, STATES_HEADER, StatesWriter};
 pub use vtk::{
     Encoding, ParticleFrame, SeriesState, VtkSeries, WallMesh, write_particles, write_stl_ascii,
     write_surface, write_surface_with,

@@ -14,14 +14,19 @@
 //! The file is streamed through a buffer: call [`StatesWriter::flush`] at checkpoints and at the
 //! end (dropping the writer flushes too, but ignores errors). A run killed mid-write can leave a
 //! last line without its newline; readers should drop such a line.
+//!
+//! The writer keeps the SHA-256 of what it has written ([`StatesWriter::sha256`]), so that a
+//! checkpoint can record the file as it was and a resume can tell whether it is still that file.
 
 use std::fs::{self, File};
-use std::io::{self, BufWriter, Seek, Write};
+use std::io::{self, BufWriter, Read, Seek, Write};
 use std::path::Path;
 
 use glam::{DQuat, DVec3};
+use sha2::{Digest, Sha256};
 
 use super::{BUF_CAPACITY, invalid_input};
+use repose_case::files::hex;
 
 /// The exact header line of `states.csv` (without the newline).
 pub const STATES_HEADER: &str = "t,id,x,y,z,vx,vy,vz,wx,wy,wz,qw,qx,qy,qz";
@@ -29,26 +34,106 @@ pub const STATES_HEADER: &str = "t,id,x,y,z,vx,vy,vz,wx,wy,wz,qw,qx,qy,qz";
 /// Writes `states.csv`.
 #[derive(Debug)]
 pub struct StatesWriter {
-    out: BufWriter<File>,
+    out: BufWriter<Hashed>,
     rows: u64,
+}
+
+/// The first bytes of a states file, checked against a checkpoint
+/// ([`StatesWriter::check_prefix`]), to continue it with [`StatesWriter::resume`].
+pub struct Prefix {
+    length: u64,
+    hasher: Sha256,
+}
+
+impl std::fmt::Debug for Prefix {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Prefix")
+            .field("length", &self.length)
+            .finish()
+    }
+}
+
+/// A file with the SHA-256 of every byte written to it (from its start).
+struct Hashed {
+    file: File,
+    hasher: Sha256,
+}
+
+impl std::fmt::Debug for Hashed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Hashed").field("file", &self.file).finish()
+    }
+}
+
+impl Write for Hashed {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.file.write(buf)?;
+        self.hasher.update(&buf[..n]);
+        Ok(n)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.file.flush()
+    }
+}
+
+impl Hashed {
+    fn new(file: File) -> Self {
+        Hashed {
+            file,
+            hasher: Sha256::new(),
+        }
+    }
 }
 
 impl StatesWriter {
     /// Creates (or truncates) the file at `path` and writes the header line.
     pub fn create(path: impl AsRef<Path>) -> io::Result<Self> {
-        let mut out = BufWriter::with_capacity(BUF_CAPACITY, File::create(path)?);
+        let file = Hashed::new(File::create(path)?);
+        let mut out = BufWriter::with_capacity(BUF_CAPACITY, file);
         writeln!(out, "{STATES_HEADER}")?;
         Ok(StatesWriter { out, rows: 0 })
     }
 
-    /// Opens the file at `path` to continue it after its first `length` bytes (what
-    /// [`bytes`](Self::bytes) said then, `rows` rows): what follows them, rows written after that
-    /// point by a run that was then interrupted, is cut off first.
+    /// Checks that the file at `path` begins with the `length` bytes whose SHA-256 was `sha256`
+    /// (what [`flushed_length`](Self::flushed_length) and [`sha256`](Self::sha256) said at a
+    /// checkpoint), changing nothing; the result continues the file with
+    /// [`resume`](Self::resume).
     ///
     /// # Errors
-    /// I/O errors; `InvalidData` when the file is shorter than `length`.
-    pub fn resume(path: impl AsRef<Path>, length: u64, rows: u64) -> io::Result<Self> {
-        let file = fs::OpenOptions::new().write(true).open(path)?;
+    /// I/O errors; `InvalidData` when the file is shorter than `length` or its first `length`
+    /// bytes are not those.
+    pub fn check_prefix(path: impl AsRef<Path>, length: u64, sha256: &str) -> io::Result<Prefix> {
+        let file = File::open(path)?;
+        let actual = file.metadata()?.len();
+        if actual < length {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!("it has {actual} bytes, fewer than the {length} the checkpoint counted"),
+            ));
+        }
+        let mut hasher = Sha256::new();
+        let read = io::copy(&mut file.take(length), &mut hasher)?;
+        if read != length || hex(&hasher.clone().finalize()) != sha256 {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!(
+                    "its first {length} bytes are not those the checkpoint recorded (their \
+                     SHA-256 differs): it was changed or replaced since"
+                ),
+            ));
+        }
+        Ok(Prefix { length, hasher })
+    }
+
+    /// Opens the file at `path` to continue it after the prefix [`check_prefix`](Self::check_prefix)
+    /// found (`rows` rows): what follows it, rows written after that point by a run that was then
+    /// interrupted, is cut off first.
+    ///
+    /// # Errors
+    /// I/O errors; `InvalidData` when the file is now shorter than the prefix.
+    pub fn resume(path: impl AsRef<Path>, prefix: Prefix, rows: u64) -> io::Result<Self> {
+        let Prefix { length, hasher } = prefix;
+        let mut file = fs::OpenOptions::new().write(true).open(path)?;
         let actual = file.metadata()?.len();
         if actual < length {
             return Err(io::Error::new(
@@ -57,15 +142,21 @@ impl StatesWriter {
             ));
         }
         file.set_len(length)?;
-        let mut out = BufWriter::with_capacity(BUF_CAPACITY, file);
-        out.seek(io::SeekFrom::End(0))?;
+        file.seek(io::SeekFrom::End(0))?;
+        let out = BufWriter::with_capacity(BUF_CAPACITY, Hashed { file, hasher });
         Ok(StatesWriter { out, rows })
     }
 
     /// Flushes the rows and returns the length of the file, the header included [bytes].
     pub fn flushed_length(&mut self) -> io::Result<u64> {
         self.out.flush()?;
-        self.out.get_mut().stream_position()
+        self.out.get_mut().file.stream_position()
+    }
+
+    /// The SHA-256 (lower-case hex) of the bytes flushed to the file so far: after
+    /// [`flushed_length`](Self::flushed_length), of the file's first that many bytes.
+    pub fn sha256(&self) -> String {
+        hex(&self.out.get_ref().hasher.clone().finalize())
     }
 
     /// Appends one row per particle at time `t`. All slices must have the same length
@@ -209,6 +300,50 @@ mod tests {
                 assert_eq!(got.to_bits(), w.to_bits(), "column {k}: {f} vs {w}");
             }
         }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A resume continues the file and its hash from the checked prefix; a prefix with another
+    /// byte, or a file cut short, is refused and left as it was.
+    #[test]
+    fn a_resume_checks_the_prefix_and_continues_its_hash() {
+        let dir = temp_dir("states-resume");
+        let path = dir.join("states.csv");
+        let one = [DVec3::ONE];
+        let row = |w: &mut StatesWriter, t: f64| {
+            w.write(t, &[7], &one, &one, &one, &[DQuat::IDENTITY])
+                .unwrap()
+        };
+        let mut w = StatesWriter::create(&path).unwrap();
+        row(&mut w, 0.0);
+        let length = w.flushed_length().unwrap();
+        let sha = w.sha256();
+        assert_eq!(sha, hex(&Sha256::digest(fs::read(&path).unwrap())));
+        row(&mut w, 1.0);
+        w.flush().unwrap();
+        drop(w);
+        let whole = fs::read(&path).unwrap();
+
+        let prefix = StatesWriter::check_prefix(&path, length, &sha).unwrap();
+        let mut w = StatesWriter::resume(&path, prefix, 1).unwrap();
+        assert_eq!(fs::metadata(&path).unwrap().len(), length);
+        row(&mut w, 1.0);
+        let end = w.flushed_length().unwrap();
+        assert_eq!(fs::read(&path).unwrap(), whole);
+        assert_eq!(w.sha256(), hex(&Sha256::digest(&whole)));
+        assert_eq!((end, w.rows()), (whole.len() as u64, 2));
+        drop(w);
+
+        let mut changed = whole.clone();
+        changed[3] ^= 1;
+        fs::write(&path, &changed).unwrap();
+        let e = StatesWriter::check_prefix(&path, length, &sha).unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::InvalidData, "{e}");
+        assert!(e.to_string().contains("SHA-256 differs"), "{e}");
+        fs::write(&path, &whole[..length as usize - 1]).unwrap();
+        let e = StatesWriter::check_prefix(&path, length, &sha).unwrap_err();
+        assert!(e.to_string().contains("fewer than"), "{e}");
+        assert_eq!(fs::read(&path).unwrap(), &whole[..length as usize - 1]);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

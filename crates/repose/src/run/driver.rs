@@ -133,6 +133,12 @@ impl Driver<'_> {
         let header = checkpoint::Header {
             build: crate::VERSION.into(),
             case: self.case.resolved_toml.clone(),
+            inputs: self
+                .case
+                .inputs
+                .iter()
+                .map(|(name, f)| (name.clone(), f.fingerprint.clone()))
+                .collect(),
             time: sim.world.time,
             step: sim.world.step,
             run: serde_json::to_value(&run).context("encoding the run's state")?,
@@ -293,6 +299,11 @@ pub(super) fn summarize(
             .collect(),
         outputs,
         warnings: case.warnings.clone(),
+        inputs: case
+            .inputs
+            .iter()
+            .map(|(name, f)| (name.clone(), f.fingerprint.clone()))
+            .collect(),
         factories: sim
             .factories
             .iter()

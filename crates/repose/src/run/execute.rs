@@ -11,7 +11,7 @@ use repose_lab::experiment::{LabTest, Outcome, Progress};
 
 use super::driver::{Driver, progress_bar, spinner};
 use super::outputs::{
-    Outputs, listed_outputs, planned_files, remove_leftover_temporaries, remove_previous_outputs,
+    Outputs, check_resumable, listed_outputs, planned_files, remove_leftover_temporaries, remove_previous_outputs,
     write_geometry,
 };
 use super::schedule::Schedule;
@@ -136,9 +136,11 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
             driver.resumed_at = run.resumed_at.clone();
             driver.resumed_at.push(sim.world.time);
             driver.first_step = sim.world.step;
+            // Before anything is written: the outputs appended to are as the checkpoint left them.
+            let outputs = check_resumable(&case, &out_dir, &run.outputs)?;
             write_summary(&driver.summary(&sim, "running".into()))?;
             remove_leftover_temporaries(&out_dir, &case);
-            driver.outputs = Outputs::open(&case, extent, &out_dir, Some(&run.outputs))?;
+            driver.outputs = Outputs::open(&case, extent, &out_dir, Some(outputs))?;
         }
         None => {
             // Supersede the previous run first: from here on nothing reads as finished.

@@ -10,19 +10,37 @@ use repose_dem::glam::DVec3;
 use repose_dem::stepper::Simulation;
 use serde::{Deserialize, Serialize};
 
+use super::ResumeRefused;
 use super::schedule::Schedule;
 use crate::checkpoint;
 use crate::frames::{SphereFrame, plane_extent, wall_meshes};
-use crate::output::{SeriesState, StatesWriter, VtkSeries, write_stl_ascii, write_surface};
+use crate::output::{
+    Prefix, SeriesState, StatesWriter, VtkSeries, write_stl_ascii, write_surface,
+};
 
 /// Where the writers stand: what a checkpoint keeps of them.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(super) struct OutputsState {
-    /// `states.csv`: its length [bytes], rows, schedule.
-    pub(super) states: Option<(u64, u64, Schedule)>,
+    /// `states.csv`: where it stood.
+    pub(super) states: Option<StatesAt>,
     /// The VTK series and its schedule.
     pub(super) vtk: Option<(SeriesState, Schedule)>,
+    /// The files of the VTK series (frames, wall sets, walls) with their lengths [bytes]: a
+    /// resume needs them as they were.
+    pub(super) vtk_files: Vec<(String, u64)>,
     pub(super) last_written: Option<u64>,
+}
+
+/// Where `states.csv` stood at a checkpoint: what a resume appends to.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(super) struct StatesAt {
+    /// Its length [bytes].
+    pub(super) length: u64,
+    /// The SHA-256 of those bytes (lower-case hex).
+    pub(super) sha256: String,
+    /// Rows written.
+    pub(super) rows: u64,
+    pub(super) schedule: Schedule,
 }
 
 /// Writers of one run.
@@ -50,22 +68,26 @@ pub(super) fn planned_files(case: &Case) -> Vec<String> {
 
 impl Outputs {
     /// New writers (files truncated), or, with `resume`, the writers continued from where a
-    /// checkpoint left them.
+    /// checkpoint left them (checked by [`check_resumable`]).
     pub(super) fn open(
         case: &Case,
         plane_extent: f64,
         out_dir: &Path,
-        resume: Option<&OutputsState>,
+        resume: Option<Resumable<'_>>,
     ) -> Result<Self> {
+        let (resume, mut prefix) = match resume {
+            Some(r) => (Some(r.state), r.states),
+            None => (None, None),
+        };
         let states = match &case.output.states {
             Some(s) => {
                 let path =
                     repose_case::output_path::confine(out_dir, &s.file, "output.states.file")?;
-                Some(match resume.and_then(|r| r.states) {
-                    Some((length, rows, schedule)) => (
-                        StatesWriter::resume(&path, length, rows)
-                            .with_context(|| format!("continuing {}", path.display()))?,
-                        schedule,
+                Some(match resume.and_then(|r| r.states.as_ref()).zip(prefix.take()) {
+                    Some((at, prefix)) => (
+                        StatesWriter::resume(&path, prefix, at.rows)
+                            .map_err(|e| not_continued(&path, "output.states.file", e))?,
+                        at.schedule,
                     ),
                     None => (
                         StatesWriter::create(&path)
@@ -107,16 +129,30 @@ impl Outputs {
     /// Flushes the states and says where the writers stand.
     pub(super) fn state(&mut self) -> Result<OutputsState> {
         let states = match &mut self.states {
-            Some((w, schedule)) => Some((
-                w.flushed_length().context("flushing the states file")?,
-                w.rows(),
-                *schedule,
-            )),
+            Some((w, schedule)) => Some(StatesAt {
+                length: w.flushed_length().context("flushing the states file")?,
+                sha256: w.sha256(),
+                rows: w.rows(),
+                schedule: *schedule,
+            }),
             None => None,
+        };
+        let vtk = self.vtk.as_ref().map(|(v, s)| (v.state(), *s));
+        let vtk_files = match (&self.vtk, &vtk) {
+            (Some((series, _)), Some((state, _))) => state
+                .possible_files()
+                .into_iter()
+                .filter_map(|name| {
+                    let meta = fs::symlink_metadata(series.dir().join(&name)).ok()?;
+                    meta.is_file().then(|| (name, meta.len()))
+                })
+                .collect(),
+            _ => Vec::new(),
         };
         Ok(OutputsState {
             states,
-            vtk: self.vtk.as_ref().map(|(v, s)| (v.state(), *s)),
+            vtk,
+            vtk_files,
             last_written: self.last_written,
         })
     }
@@ -162,6 +198,94 @@ impl Outputs {
         }
         Ok(())
     }
+}
+
+/// The outputs of a checkpoint, checked to be as it left them, nothing changed yet: what
+/// [`Outputs::open`] continues.
+pub(super) struct Resumable<'a> {
+    state: &'a OutputsState,
+    /// The checked first bytes of `states.csv`.
+    states: Option<Prefix>,
+}
+
+/// Checks, before anything is written, that the outputs a resume appends to are as the
+/// checkpoint left them (`state`): `states.csv` begins with the bytes it had, and the files of
+/// the VTK series are there with their lengths. A resume is refused ([`ResumeRefused`]) naming
+/// the file otherwise.
+pub(super) fn check_resumable<'a>(
+    case: &Case,
+    out_dir: &Path,
+    state: &'a OutputsState,
+) -> Result<Resumable<'a>> {
+    let mut states = None;
+    if let (Some(s), Some(at)) = (&case.output.states, &state.states) {
+        let path = repose_case::output_path::confine(out_dir, &s.file, "output.states.file")?;
+        states = Some(
+            StatesWriter::check_prefix(&path, at.length, &at.sha256)
+                .map_err(|e| not_continued(&path, "output.states.file", e))?,
+        );
+    }
+    if let (Some(v), Some(_)) = (&case.output.vtk, &state.vtk) {
+        let dir = repose_case::output_path::confine(out_dir, &v.folder, "output.vtk.folder")?;
+        check_series_files(&dir, &state.vtk_files)?;
+    }
+    Ok(Resumable { state, states })
+}
+
+/// The refusal of a resume whose output at `path` (the file of case key `key`) is not as the
+/// checkpoint left it (missing, shorter, or with other bytes); another I/O error as it is.
+fn not_continued(path: &Path, key: &str, e: std::io::Error) -> anyhow::Error {
+    let why = match e.kind() {
+        std::io::ErrorKind::NotFound => "it is missing".to_string(),
+        std::io::ErrorKind::InvalidData => e.to_string(),
+        _ => return anyhow::Error::new(e).context(format!("continuing {}", path.display())),
+    };
+    ResumeRefused(format!(
+        "{} ({key}), which the resumed run appends to, is not as the checkpoint left it: {why}; \
+         run without --resume to start afresh",
+        path.display()
+    ))
+    .into()
+}
+
+/// Checks that the files of a VTK series in `dir` are there with the lengths a checkpoint
+/// recorded (`files`), before the series is continued.
+fn check_series_files(dir: &Path, files: &[(String, u64)]) -> Result<()> {
+    let mut problems = Vec::new();
+    for (name, length) in files {
+        let path = dir.join(name);
+        match fs::symlink_metadata(&path) {
+            Ok(m) if m.is_file() && m.len() == *length => {}
+            Ok(m) if m.is_file() => problems.push(format!(
+                "{name} has {} bytes, not the {length} it had",
+                m.len()
+            )),
+            Ok(_) => problems.push(format!("{name} is no longer a regular file")),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                problems.push(format!("{name} is missing"))
+            }
+            Err(e) => {
+                return Err(e).with_context(|| format!("reading {}", path.display()));
+            }
+        }
+    }
+    if problems.is_empty() {
+        return Ok(());
+    }
+    let shown = problems.len().min(3);
+    let mut list = problems[..shown].join(", ");
+    if problems.len() > shown {
+        list += &format!(", and {} more", problems.len() - shown);
+    }
+    Err(ResumeRefused(format!(
+        "the VTK series in {} (output.vtk.folder), which the resumed run continues, is not as \
+         the checkpoint left it: {} of its {} files are missing or changed ({list}); run \
+         without --resume to start afresh",
+        dir.display(),
+        problems.len(),
+        files.len()
+    ))
+    .into())
 }
 
 /// Writes each wall as STL and VTK surface into `dir/geometry`.

@@ -1,7 +1,10 @@
 //! The run's own state in a checkpoint, and the checkpoint to resume from.
 
+use std::collections::BTreeMap;
+
 use anyhow::Result;
 use repose_case::Case;
+use repose_case::files::Fingerprint;
 use repose_lab::measurements::MeasurementState;
 use serde::{Deserialize, Serialize};
 
@@ -33,6 +36,39 @@ pub(super) struct RunState {
     pub(super) measurements: Vec<MeasurementState>,
 }
 
+/// The files the case reads whose content is not what `saved` (a checkpoint's fingerprints)
+/// says, each in words naming the file.
+pub(super) fn changed_inputs(case: &Case, saved: &BTreeMap<String, Fingerprint>) -> Vec<String> {
+    let mut out = Vec::new();
+    let short = |f: &Fingerprint| {
+        format!(
+            "{} bytes, SHA-256 {}",
+            f.bytes,
+            f.sha256.get(..16).unwrap_or(&f.sha256)
+        )
+    };
+    for (name, input) in &case.inputs {
+        let what = format!(
+            "{name} ({}, read from {})",
+            input.key,
+            input.path.display()
+        );
+        match saved.get(name) {
+            Some(was) if *was == input.fingerprint => {}
+            Some(was) => out.push(format!(
+                "{what} changed: {} then, {} now",
+                short(was),
+                short(&input.fingerprint)
+            )),
+            None => out.push(format!("{what} was not read by the run")),
+        }
+    }
+    for name in saved.keys().filter(|n| !case.inputs.contains_key(*n)) {
+        out.push(format!("{name}, which the run read, is no longer read"));
+    }
+    out
+}
+
 /// The first line where two texts differ, for a refused resume.
 pub(super) fn first_difference(saved: &str, now: &str) -> String {
     let (mut a, mut b) = (saved.lines(), now.lines());
@@ -58,26 +94,48 @@ pub(super) fn first_difference(saved: &str, now: &str) -> String {
     }
 }
 
-/// The checkpoint to resume from, checked against the case and the build.
+/// The checkpoint to resume from, checked against the case, the files it reads and the build:
+/// the newest that reads and was written for this case, with a warning for each newer one
+/// skipped (damaged, not a regular file, or of another case).
 pub(super) fn checkpoint_to_resume(
     case: &Case,
     opts: &RunOptions,
     warnings: &mut Vec<String>,
 ) -> Result<(checkpoint::Checkpoint, RunState)> {
     let dir = &opts.out_dir;
-    let files = checkpoint::list(dir);
     let mut damaged = Vec::new();
+    // Checkpoints of another case, newer than the one resumed from: the path and the first
+    // difference.
+    let mut other_case: Vec<(String, String)> = Vec::new();
     let mut found = None;
-    for path in &files {
-        match checkpoint::read(path) {
-            Ok(c) => {
-                found = Some((path.clone(), c));
+    for path in checkpoint::list(dir) {
+        match checkpoint::read(&path) {
+            Ok(c) if c.header.case == case.resolved_toml => {
+                found = Some((path, c));
                 break;
             }
+            Ok(c) => other_case.push((
+                path.display().to_string(),
+                first_difference(&c.header.case, &case.resolved_toml),
+            )),
             Err(why) => damaged.push(format!("{}: {why}", path.display())),
         }
     }
     let Some((path, ck)) = found else {
+        if let Some((newest, difference)) = other_case.first() {
+            let mut msg = format!(
+                "the case differs from the one checkpoint {newest} was written for: \
+                 {difference}"
+            );
+            if other_case.len() > 1 {
+                msg += &format!(
+                    " (and from those of the {} older checkpoint(s) there)",
+                    other_case.len() - 1
+                );
+            }
+            msg += "; resume with the same case, or run without --resume to start afresh";
+            return Err(ResumeRefused(msg).into());
+        }
         let mut msg = format!(
             "{} holds no complete checkpoint to resume from",
             dir.display()
@@ -91,16 +149,25 @@ pub(super) fn checkpoint_to_resume(
     };
     for d in damaged {
         warnings.push(format!(
-            "skipped a damaged checkpoint, {d}; resuming from {}",
+            "skipped checkpoint {d}; resuming from {}",
             path.display()
         ));
     }
-    if ck.header.case != case.resolved_toml {
+    for (other, difference) in other_case {
+        warnings.push(format!(
+            "skipped checkpoint {other}, written for another case ({difference}); resuming \
+             from {}, written for this one",
+            path.display()
+        ));
+    }
+    let changed = changed_inputs(case, &ck.header.inputs);
+    if !changed.is_empty() {
         return Err(ResumeRefused(format!(
-            "the case differs from the one checkpoint {} was written for: {}; resume with the \
-             same case, or run without --resume to start afresh",
-            path.display(),
-            first_difference(&ck.header.case, &case.resolved_toml)
+            "{} since checkpoint {} was written: the run would go on with other geometry or \
+             particles than it started with; put the file(s) back as they were to resume, or run \
+             without --resume to start afresh",
+            changed.join("; "),
+            path.display()
         ))
         .into());
     }

@@ -362,6 +362,7 @@ pub fn dry_run(study: &Study, opts: &StudyOptions, mode: Mode) -> Result<String,
     }
     let mut total_runs = 0;
     let mut total_cost = 0.0;
+    let mut inputs = runner::InputsNow::new(&base);
     for (k, (command, points, dir, calibration)) in sections.iter().enumerate() {
         let key = if *calibration { "calibration" } else { "study" };
         let cases = checked(study, &base, points, key)?;
@@ -398,8 +399,8 @@ pub fn dry_run(study: &Study, opts: &StudyOptions, mode: Mode) -> Result<String,
             // Runs at the estimate are planned at a value known only after the design: any
             // finished one is shown as finished (it is run again if the estimate moved).
             let at_estimate = !matches!(point.stage.as_str(), "design" | "sweep");
-            let found = match runner::inspect(&folder, &runner::point_json(point, run, &base.hash))
-            {
+            let planned = runner::point_json(point, run, &base.hash);
+            let found = match runner::inspect(&folder, &planned, &mut inputs) {
                 runner::Found::Changed(_) if at_estimate => {
                     match runner::read_json(&folder.join("summary.json")) {
                         Some(s) => runner::Found::Finished(s),

@@ -10,6 +10,7 @@
 //! are removed, and a final folder whose `summary.json` reads and whose `point.json` matches the
 //! plan is taken as done and not run again.
 
+use std::collections::BTreeMap;
 use std::fs;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -19,6 +20,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use repose_case::files::{Fingerprint, MAX_INPUT_FILE_BYTES};
 
 use super::file::{StudyError, StudyErrors};
 use super::plan::{BaseCase, Point, Run};
@@ -324,8 +326,10 @@ pub enum Found {
     Incomplete,
 }
 
-/// What the final folder `folder` of a run holds, against the `point.json` planned for it.
-pub fn inspect(folder: &Path, planned: &serde_json::Value) -> Found {
+/// What the final folder `folder` of a run holds, against the `point.json` planned for it and
+/// the input files as they are now (`inputs`): a run whose mesh or particle file changed since it
+/// read it is not finished for this plan.
+pub fn inspect(folder: &Path, planned: &serde_json::Value, inputs: &mut InputsNow) -> Found {
     if !folder.exists() {
         return Found::Missing;
     }
@@ -333,9 +337,81 @@ pub fn inspect(folder: &Path, planned: &serde_json::Value) -> Found {
         read_json(&folder.join("summary.json")),
         read_json(&folder.join("point.json")),
     ) {
-        (Some(summary), Some(recorded)) if &recorded == planned => Found::Finished(summary),
+        (Some(summary), Some(recorded)) if &recorded == planned => {
+            let changed = inputs.changed(&summary);
+            if changed.is_empty() {
+                Found::Finished(summary)
+            } else {
+                Found::Changed(changed)
+            }
+        }
         (Some(_), Some(recorded)) => Found::Changed(differences(&recorded, planned)),
         _ => Found::Incomplete,
+    }
+}
+
+/// What the files a study's runs read (meshes, particle files, relative to the base case's
+/// folder) hold now, each read once: against it, a finished run's `summary.json` (`inputs`, what
+/// each held when the run read it) tells whether the run read the files a run would read now.
+#[derive(Debug)]
+pub struct InputsNow {
+    dir: PathBuf,
+    known: BTreeMap<PathBuf, Result<Fingerprint, String>>,
+}
+
+impl InputsNow {
+    /// For the runs of `base`, with the files the base case read as it read them.
+    pub fn new(base: &BaseCase) -> Self {
+        let known = base
+            .case
+            .inputs
+            .values()
+            .map(|f| (f.path.clone(), Ok(f.fingerprint.clone())))
+            .collect();
+        InputsNow {
+            dir: base.dir.clone(),
+            known,
+        }
+    }
+
+    /// The files `summary` (a finished run's) lists under `inputs` that hold something else
+    /// now, in words naming each; empty when none changed (or the summary lists none).
+    pub fn changed(&mut self, summary: &serde_json::Value) -> Vec<String> {
+        let Some(listed) = summary["inputs"].as_object() else {
+            return Vec::new();
+        };
+        let short = |f: &Fingerprint| {
+            format!(
+                "{} bytes, SHA-256 {}",
+                f.bytes,
+                f.sha256.get(..16).unwrap_or(&f.sha256)
+            )
+        };
+        let mut out = Vec::new();
+        for (name, recorded) in listed {
+            let path = self.dir.join(name);
+            let now = self.known.entry(path.clone()).or_insert_with(|| {
+                Fingerprint::of_file(&path, MAX_INPUT_FILE_BYTES).map_err(|e| e.to_string())
+            });
+            let recorded = serde_json::from_value::<Fingerprint>(recorded.clone()).ok();
+            match (recorded, now) {
+                (Some(was), Ok(is)) if was == *is => {}
+                (Some(was), Ok(is)) => out.push(format!(
+                    "{name} ({}) changed since the run read it: {} then, {} now",
+                    path.display(),
+                    short(&was),
+                    short(is)
+                )),
+                (None, _) => out.push(format!(
+                    "{name}: its summary.json records it in a form this build does not read"
+                )),
+                (Some(_), Err(e)) => out.push(format!(
+                    "{name} ({}), which the run read, cannot be read now: {e}",
+                    path.display()
+                )),
+            }
+        }
+        out
     }
 }
 
@@ -411,12 +487,14 @@ pub(crate) fn finished(
 ) -> Result<Vec<Option<RunResult>>> {
     let dir = &opts.runs_dir;
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut inputs = InputsNow::new(base);
     let found: Vec<Found> = runs
         .iter()
         .map(|run| {
             inspect(
                 &dir.join(&run.id),
                 &point_json(&points[run.point], run, &base.hash),
+                &mut inputs,
             )
         })
         .collect();

@@ -214,7 +214,7 @@ impl VtkSeries {
             if blocks.len() <= id {
                 blocks.resize(id + 1, None);
             }
-            let file = format!("wall_{}_{call:06}.vtp", self.walls[id].stem);
+            let file = wall_file(&self.walls[id].stem, call);
             let path = self.dir.join(&file);
             write_surface_with(&path, vertices, triangles, id as u32, self.encoding)?;
             blocks[id] = Some(file);
@@ -254,6 +254,25 @@ impl VtkSeries {
             stem,
         });
         id
+    }
+}
+
+/// The file of the wall with file stem `stem` in wall set `call` (`wall_{stem}_{call:06}.vtp`).
+fn wall_file(stem: &str, call: usize) -> String {
+    format!("wall_{stem}_{call:06}.vtp")
+}
+
+impl SeriesState {
+    /// The files a series in this state may have written: its particle frames and wall sets,
+    /// and for each wall set the file of each wall known by then (a wall missing from a set has
+    /// none).
+    pub fn possible_files(&self) -> Vec<String> {
+        let mut files: Vec<String> = self.frames.iter().map(|(_, f)| f.clone()).collect();
+        files.extend(self.wall_sets.iter().map(|(_, f)| f.clone()));
+        for call in 0..self.wall_sets.len() {
+            files.extend(self.walls.iter().map(|(_, stem)| wall_file(stem, call)));
+        }
+        files
     }
 }
 
