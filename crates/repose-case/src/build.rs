@@ -55,6 +55,22 @@ pub const DEFAULT_ROLLING_DAMPING: f64 = 0.3;
 /// Overlapping particle pairs reported one by one before the rest are counted.
 const MAX_OVERLAP_REPORTS: usize = 20;
 
+/// The overlap at the start, as a fraction of the sphere's radius, above which a particle is
+/// warned about (up to `max_overlap_fraction`, above which it is refused: the run would stop at
+/// its first step) [-]. A sphere resting on a plate under its weight overlaps it by well under a
+/// percent of its radius for the stiffness a case uses; an overlap of more starts it with stored
+/// elastic energy that throws it off.
+pub const WARN_OVERLAP_FRACTION: f64 = 0.01;
+
+/// The run's overlap limit, `simulation.max_overlap_fraction` (its default when it is not read).
+fn overlap_limit(p: &Partial) -> f64 {
+    p.simulation
+        .as_ref()
+        .map_or(crate::schema::DEFAULT_MAX_OVERLAP_FRACTION, |s| {
+            s.max_overlap_fraction
+        })
+}
+
 /// The Rayleigh time of the smallest sphere of one particle material.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RayleighTime {
@@ -369,7 +385,52 @@ fn prepare_factory(new: NewFactory, world: &World, out: &mut Problems<'_, '_>) -
     }
 }
 
+/// Prepares the lifting cylinder's fill: all at once when the case gives no `rate` and the
+/// cylinder takes every particle at once; when it does not (random placement stops near a solid
+/// fraction of 0.3, a poured bed reaches 0.6), they are poured in at the rate that makes as many
+/// as fitted at once in the time one takes to fall the cylinder's height, `√(2H/g)`, so that
+/// each lot is on the bed before the next one comes (the rest wait for room). The rate chosen
+/// goes into `c.rate`.
+fn prepare_cylinder_fill(
+    new: NewFactory,
+    c: &mut crate::experiment::LiftingCylinder,
+    world: &World,
+    out: &mut Problems<'_, '_>,
+) -> Option<Factory> {
+    let NewFactory {
+        key,
+        name,
+        mut factory,
+    } = new;
+    match factory.prepare(world) {
+        Ok(()) => Some(factory),
+        Err(FactoryError::RegionTooSmall { fitted, .. })
+            if c.rate.is_none() && fitted > 0 && world.gravity.length() > 0.0 =>
+        {
+            let fall = (2.0 * c.cylinder_height / world.gravity.length()).sqrt();
+            let rate = (fitted as f64 / fall).ceil();
+            let mut spec = factory.spec().clone();
+            spec.insertion = Insertion::Rate {
+                per_second: rate,
+                start: 0.0,
+            };
+            c.rate = Some(rate);
+            prepare_factory(new_factory(&key, &name, spec, out)?, world, out)
+        }
+        Err(e) => {
+            report_factory_error(&key, &name, e, out);
+            None
+        }
+    }
+}
+
+/// Reports a factory's error at `key`: a `[[factories]]` entry's in its own keys, an
+/// experiment's (`key` its section) in the preset's.
 fn report_factory_error(key: &str, name: &str, error: FactoryError, out: &mut Problems<'_, '_>) {
+    if key.starts_with("experiment.") {
+        report_preset_factory_error(key, name, error, out);
+        return;
+    }
     match error {
         FactoryError::RegionTooSmall {
             requested,
@@ -406,6 +467,48 @@ fn report_factory_error(key: &str, name: &str, error: FactoryError, out: &mut Pr
                 None,
             );
         }
+    }
+}
+
+/// A preset's factory error, in the preset's keys (`count`, `mix`, `rate`), not the factory's
+/// (`region`, `at`) that its section does not have.
+fn report_preset_factory_error(
+    key: &str,
+    name: &str,
+    error: FactoryError,
+    out: &mut Problems<'_, '_>,
+) {
+    let test = key.trim_start_matches("experiment.");
+    match error {
+        FactoryError::RegionTooSmall {
+            requested, fitted, ..
+        } => out.error(
+            ErrorKind::OutOfRange,
+            join(key, "count"),
+            format!(
+                "the {test} test cannot place its {requested} particles: only {fitted} fit \
+                 where it makes them"
+            ),
+            Some(format!(
+                "lower count to at most {fitted}, or give {key}.rate to pour them in"
+            )),
+        ),
+        FactoryError::ShapeDoesNotFit { shape, size, .. } => out.error(
+            ErrorKind::OutOfRange,
+            join(key, "mix"),
+            format!(
+                "shape '{shape}' ({} m across) fits nowhere in the space where the {test} test \
+                 makes its particles",
+                num(size)
+            ),
+            Some("make the apparatus larger, or the shape smaller".to_string()),
+        ),
+        e => out.error(
+            ErrorKind::InvalidValue,
+            key.to_string(),
+            format!("the {test} test's particles (factory `{name}`): {e}"),
+            None,
+        ),
     }
 }
 
@@ -597,7 +700,7 @@ pub(crate) fn build(
             },
         });
     }
-    check_overlaps(&placed, &shapes, out);
+    check_overlaps(&placed, &shapes, overlap_limit(p), out);
 
     // Rayleigh times of the smallest sphere of each particle material.
     let mut smallest: BTreeMap<MaterialId, f64> = BTreeMap::new();
@@ -739,6 +842,7 @@ pub(crate) fn build(
         match c.expand(&inputs, walls.len()) {
             Ok((resolved, more)) => {
                 walls.extend(more);
+                resolved.check_capacity(c.key(), inputs.mean_body_volume, out);
                 experiment = Some(resolved);
             }
             Err(e) => out.error(
@@ -754,10 +858,7 @@ pub(crate) fn build(
     }
 
     if out.errors.is_empty() {
-        let limit = p
-            .simulation
-            .as_ref()
-            .map_or(1.0, |s| s.max_overlap_fraction);
+        let limit = overlap_limit(p);
         check_wall_overlaps(
             &placed,
             &shapes,
@@ -978,9 +1079,18 @@ pub(crate) fn build(
     }
     let mut factories: Vec<Factory> = Vec::new();
     let mut factory_names: Vec<String> = Vec::new();
-    for m in made {
+    let lifting = experiment.as_mut().and_then(|e| match e {
+        Experiment::LiftingCylinder(c) => Some(c),
+        _ => None,
+    });
+    let mut fill = lifting.map(|c| (c.factory, c));
+    for (i, m) in made.into_iter().enumerate() {
         let name = m.name.clone();
-        if let Some(factory) = prepare_factory(m, &world, out) {
+        let prepared = match fill.as_mut() {
+            Some((at, c)) if *at == i => prepare_cylinder_fill(m, c, &world, out),
+            _ => prepare_factory(m, &world, out),
+        };
+        if let Some(factory) = prepared {
             factories.push(factory);
             factory_names.push(name);
         }
@@ -1050,6 +1160,14 @@ pub(crate) fn build(
         }
         c.lift_time_limit
             .get_or_insert(crate::units::Time::new(lift));
+        // The rate the build chose for a fill that does not fit at once.
+        if let Some(rate) = experiment
+            .as_ref()
+            .and_then(Experiment::lifting_cylinder)
+            .and_then(|e| e.rate)
+        {
+            c.rate.get_or_insert(crate::units::Rate::new(rate));
+        }
         fill_fractions(&mut c.mix);
     }
     if let Some(e) = resolved.experiment.as_mut() {
@@ -1247,8 +1365,10 @@ fn choose_time_step(
     }
 }
 
-/// Refuses explicit particles that overlap each other at the start (touching is fine).
-fn check_overlaps(placed: &[Placed], shapes: &[Shape], out: &mut Problems<'_, '_>) {
+/// Refuses explicit particles that overlap each other at the start by more than `limit` × the
+/// smaller sphere's radius (the overlap that would stop the run at its first step), and warns
+/// above [`WARN_OVERLAP_FRACTION`] of it; touching and a resting overlap are fine.
+fn check_overlaps(placed: &[Placed], shapes: &[Shape], limit: f64, out: &mut Problems<'_, '_>) {
     // Every component sphere in world coordinates: (placed index, centre, radius).
     let mut spheres: Vec<(usize, DVec3, f64)> = Vec::new();
     for (k, pl) in placed.iter().enumerate() {
@@ -1262,8 +1382,9 @@ fn check_overlaps(placed: &[Placed], shapes: &[Shape], out: &mut Problems<'_, '_
         return;
     }
     spheres.sort_by(|a, b| (a.1.x - a.2).total_cmp(&(b.1.x - b.2)));
-    let mut found: BTreeSet<(usize, usize)> = BTreeSet::new();
-    let mut reports: Vec<(usize, usize, f64, f64, f64)> = Vec::new();
+    // The deepest overlap of each pair of particles, relative to the smaller radius:
+    // (overlap, smaller radius, distance of the centres).
+    let mut found: BTreeMap<(usize, usize), (f64, f64, f64)> = BTreeMap::new();
     for (a, &(ka, ca, ra)) in spheres.iter().enumerate() {
         let reach = ca.x + ra;
         for &(kb, cb, rb) in &spheres[a + 1..] {
@@ -1275,50 +1396,81 @@ fn check_overlaps(placed: &[Placed], shapes: &[Shape], out: &mut Problems<'_, '_
             }
             let d = ca.distance(cb);
             let overlap = ra + rb - d;
-            if overlap > 1e-9 * (ra + rb) {
+            if overlap > WARN_OVERLAP_FRACTION * ra.min(rb) {
                 let (i, j) = (
                     placed[ka].particle.min(placed[kb].particle),
                     placed[ka].particle.max(placed[kb].particle),
                 );
-                if found.insert((i, j)) {
-                    reports.push((i, j, overlap, ra.min(rb), d));
+                let r = ra.min(rb);
+                let deepest = found.entry((i, j)).or_insert((overlap, r, d));
+                if overlap / r > deepest.0 / deepest.1 {
+                    *deepest = (overlap, r, d);
                 }
             }
         }
     }
-    reports.sort_by_key(|r| (r.0, r.1));
-    let total = reports.len();
-    for &(i, j, overlap, r, d) in reports.iter().take(MAX_OVERLAP_REPORTS) {
+    let reports: Vec<(usize, usize, f64, f64, f64)> = found
+        .into_iter()
+        .map(|((i, j), (overlap, r, d))| (i, j, overlap, r, d))
+        .collect();
+    let (refused, warned): (Vec<_>, Vec<_>) = reports
+        .into_iter()
+        .partition(|&(_, _, overlap, r, _)| overlap > limit * r);
+    let says = |(i, j, overlap, r, d): (usize, usize, f64, f64, f64)| {
+        format!(
+            "particles[{i}] and particles[{j}] overlap by {} m at the start ({}% of the smaller sphere radius {} m; centres {} m apart)",
+            num(overlap),
+            num((100.0 * overlap / r * 10.0).round() / 10.0),
+            num(r),
+            num(d)
+        )
+    };
+    for &pair in refused.iter().take(MAX_OVERLAP_REPORTS) {
         out.error(
             ErrorKind::Overlap,
-            join(&index("particles", j), "position"),
+            join(&index("particles", pair.1), "position"),
             format!(
-                "particles[{i}] and particles[{j}] overlap by {} m at the start ({}% of the smaller sphere radius {} m; centres {} m apart)",
-                num(overlap),
-                num((100.0 * overlap / r * 10.0).round() / 10.0),
-                num(r),
-                num(d)
+                "{}, more than max_overlap_fraction = {}: the run would stop at its first step",
+                says(pair),
+                num(limit)
             ),
-            Some("move them apart: particles may touch but not overlap at the start".to_string()),
+            Some(
+                "move them apart: particles may touch, or overlap as they rest on each other, \
+                 but not by max_overlap_fraction at the start"
+                    .to_string(),
+            ),
         );
     }
-    if total > MAX_OVERLAP_REPORTS {
+    for &pair in warned.iter().take(MAX_OVERLAP_REPORTS) {
+        out.warn(
+            join(&index("particles", pair.1), "position"),
+            format!(
+                "{}, more than {}% of it: the overlap's stored energy pushes them apart at the \
+                 first steps",
+                says(pair),
+                num(100.0 * WARN_OVERLAP_FRACTION)
+            ),
+            None,
+        );
+    }
+    if refused.len() > MAX_OVERLAP_REPORTS {
         out.error(
             ErrorKind::Overlap,
             "particles",
             format!(
                 "{} more pairs of particles overlap (only the first {MAX_OVERLAP_REPORTS} are listed)",
-                total - MAX_OVERLAP_REPORTS
+                refused.len() - MAX_OVERLAP_REPORTS
             ),
             None,
         );
     }
 }
 
-/// Refuses particles that start overlapping a wall (or behind a one-sided one): an explicit
-/// particle may touch a wall but not overlap it, as it may touch but not overlap another
-/// particle; a row of a particle file (often a settled bed, pressed a little into its floor) is
-/// refused beyond `limit` × its radius, the overlap that would stop the run at its first step.
+/// Refuses particles that start overlapping a wall (or behind a one-sided one) by more than
+/// `limit` × their radius, the overlap that would stop the run at its first step, and warns
+/// above [`WARN_OVERLAP_FRACTION`] of it (an explicit particle for itself, the rows of a particle
+/// file, often a settled bed pressed a little into its floor, in one warning per file); a
+/// particle placed at its resting overlap on a plate is fine.
 fn check_wall_overlaps(
     placed: &[Placed],
     shapes: &[Shape],
@@ -1377,24 +1529,58 @@ fn check_wall_overlaps(
                 deepest(pl.state.position + q * offset, r).map(|(o, w)| (o, w, r))
             })
             .max_by(|a, b| a.0.total_cmp(&b.0));
-        if let Some((overlap, wall, r)) = worst
-            && overlap > 1e-9 * r
-        {
-            let key = join(&index("particles", pl.particle), "position");
-            let message = format!("particles[{}] {}", pl.particle, describe(overlap, r, wall));
+        let Some((overlap, wall, r)) = worst else {
+            continue;
+        };
+        let key = join(&index("particles", pl.particle), "position");
+        let says = format!("particles[{}] {}", pl.particle, describe(overlap, r, wall));
+        if overlap > limit * r {
+            let message = format!(
+                "{says}, more than max_overlap_fraction = {}: the run would stop at its first \
+                 step",
+                num(limit)
+            );
             let mut e = out.doc.error(ErrorKind::Overlap, key, message);
             e.hint = Some(
-                "move it clear of the wall: particles may touch a wall but not overlap it at the \
-                 start"
+                "move it clear of the wall: a particle may touch a wall, or overlap it as it \
+                 rests on it, but not by max_overlap_fraction at the start"
                     .to_string(),
             );
             report(out, e);
+        } else if overlap > WARN_OVERLAP_FRACTION * r {
+            out.warn(
+                key,
+                format!(
+                    "{says}, more than {}% of it: the overlap's stored energy pushes it off the \
+                     wall at the first steps",
+                    num(100.0 * WARN_OVERLAP_FRACTION)
+                ),
+                None,
+            );
         }
     }
+    // Rows over the warning's overlap, for one warning per file: (rows, the deepest row's
+    // line and message).
+    let mut pressed: BTreeMap<&str, (usize, f64, String)> = BTreeMap::new();
     for ((_, sphere), (key, file)) in csv.iter().zip(csv_sources) {
-        if let Some((overlap, wall)) = deepest(sphere.position, sphere.radius)
-            && overlap > limit * sphere.radius
-        {
+        let Some((overlap, wall)) = deepest(sphere.position, sphere.radius) else {
+            continue;
+        };
+        if overlap <= limit * sphere.radius && overlap > WARN_OVERLAP_FRACTION * sphere.radius {
+            let rows = pressed
+                .entry(key.as_str())
+                .or_insert((0, 0.0, String::new()));
+            rows.0 += 1;
+            if overlap / sphere.radius > rows.1 {
+                rows.1 = overlap / sphere.radius;
+                rows.2 = format!(
+                    "{file}:{}: the particle of this row {}",
+                    sphere.line,
+                    describe(overlap, sphere.radius, wall)
+                );
+            }
+        }
+        if overlap > limit * sphere.radius {
             let e = crate::errors::CaseError {
                 kind: ErrorKind::Overlap,
                 file: file.clone(),
@@ -1413,6 +1599,18 @@ fn check_wall_overlaps(
             };
             report(out, e);
         }
+    }
+    for (key, (rows, _, deepest)) in pressed {
+        out.warn(
+            key,
+            format!(
+                "{rows} row(s) overlap a wall by more than {}% of their radius at the start \
+                 (the deepest, {deepest}): the overlap's stored energy pushes them off the wall \
+                 at the first steps",
+                num(100.0 * WARN_OVERLAP_FRACTION)
+            ),
+            None,
+        );
     }
     if more > 0 {
         out.error(

@@ -414,6 +414,31 @@ pub(crate) fn check(p: &Partial, out: &mut Problems<'_, '_>) {
                     ),
                     Some("write window = [start, end] with 0 <= start < end".to_string()),
                 );
+            } else if let Some(d) = p.simulation.as_ref().map(|s| s.duration.si())
+                && d > 0.0
+                && b > d
+            {
+                let what = if a >= d {
+                    "the run ends before it opens, so the measurement has no value".to_string()
+                } else {
+                    format!(
+                        "it is cut there: the value is over [{} s, {} s]",
+                        exact(a),
+                        exact(d)
+                    )
+                };
+                out.warn(
+                    join(&key, "window"),
+                    format!(
+                        "the window [{} s, {} s] ends after the run's duration ({} s): {what}",
+                        exact(a),
+                        exact(b),
+                        exact(d)
+                    ),
+                    Some(
+                        "end the window by simulation.duration, or raise the duration".to_string(),
+                    ),
+                );
             }
         }
     }

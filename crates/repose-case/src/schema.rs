@@ -264,8 +264,11 @@ fn default_gravity() -> [Acceleration; 3] {
 fn default_seed() -> u64 {
     1
 }
+/// `simulation.max_overlap_fraction` when the case does not give it [-].
+pub const DEFAULT_MAX_OVERLAP_FRACTION: f64 = 0.2;
+
 fn default_max_overlap_fraction() -> f64 {
-    0.2
+    DEFAULT_MAX_OVERLAP_FRACTION
 }
 
 /// `simulation.time_step`: `"auto"` or a fixed step.

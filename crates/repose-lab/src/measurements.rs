@@ -367,6 +367,9 @@ pub struct MeasurementResult {
     /// last sample [s].
     pub at: Option<f64>,
     pub reason: Option<String>,
+    /// When the run ended inside the measurement's window, so that the value is over its part
+    /// up to the end: the window cut, in words.
+    pub cut: Option<String>,
 }
 
 /// Every measurement of a run with its state.
@@ -444,6 +447,15 @@ impl Measurements {
                     ),
                     _ => "no sample was taken".to_string(),
                 });
+                let cut = match m.window {
+                    Some((start, stop)) if value.is_some() && end < stop - GRID_TOLERANCE * m.every => {
+                        Some(format!(
+                            "the run ended at t = {end} s, inside its window [{start} s, {stop} s]: \
+                             the value is over [{start} s, {end} s] only"
+                        ))
+                    }
+                    _ => None,
+                };
                 MeasurementResult {
                     name: m.name.clone(),
                     value,
@@ -451,6 +463,7 @@ impl Measurements {
                     samples: s.reduction.samples,
                     at: value.map(|_| s.reduction.at),
                     reason,
+                    cut,
                 }
             })
             .collect()

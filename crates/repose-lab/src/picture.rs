@@ -307,9 +307,12 @@ fn draw<DB: DrawingBackend>(
     )))?;
     chart.draw_series(std::iter::once(Text::new(
         format!(
-            "{} spheres, {} bodies; fits over r = {:.0}–{:.0} mm",
-            measurement.spheres,
-            measurement.bodies,
+            "{}; fits over r = {:.0}–{:.0} mm",
+            counted(
+                measurement.spheres,
+                measurement.bodies,
+                pile.dropped_below() + pile.dropped_outside()
+            ),
             measurement.fit_range.from * mm,
             measurement.fit_range.to * mm
         ),
@@ -317,6 +320,20 @@ fn draw<DB: DrawingBackend>(
         ("sans-serif", 15).into_font().color(&BLACK.mix(0.8)),
     )))?;
     Ok(())
+}
+
+/// Which spheres the picture counts: the `spheres` (of `bodies`) of the heap measured
+/// (`pile.spheres` of `summary.json`), and apart the `left_out` given with it that the
+/// measurement left out (beyond the base's edge or below its surface), so that the two add up to
+/// the spheres on the base.
+fn counted(spheres: usize, bodies: usize, left_out: usize) -> String {
+    let mut words = format!("{spheres} spheres ({bodies} bodies) in the heap measured");
+    if left_out > 0 {
+        words.push_str(&format!(
+            ", {left_out} more beyond the base's edge or below it left out"
+        ));
+    }
+    words
 }
 
 /// Viridis colour at `t` in [0, 1] (clamped), interpolated between five of its anchors.
@@ -339,4 +356,24 @@ pub(crate) fn viridis(t: f64) -> RGBColor {
     let (a, b) = (ANCHORS[i], ANCHORS[i + 1]);
     let mix = |p: f64, q: f64| (p + (q - p) * f).round() as u8;
     RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The reproduction: the picture said "4831 spheres" where `summary.json` counted 4837 on
+    /// the base; it now says which it counts, and the six it left out.
+    #[test]
+    fn the_count_names_the_spheres_left_out() {
+        assert_eq!(
+            counted(4831, 4831, 6),
+            "4831 spheres (4831 bodies) in the heap measured, 6 more beyond the base's edge or \
+             below it left out"
+        );
+        assert_eq!(
+            counted(600, 120, 0),
+            "600 spheres (120 bodies) in the heap measured"
+        );
+    }
 }

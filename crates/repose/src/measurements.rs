@@ -118,7 +118,8 @@ fn selection(p: &ParticlesSpec, world: &World) -> Result<Selection> {
 }
 
 /// `summary.json`'s `measurements`: each name with its value (null when it has none), and one
-/// warning per measurement without a value, saying why.
+/// warning per measurement without a value, saying why, and per measurement whose window the
+/// end of the run cut.
 pub fn summary(
     results: &[MeasurementResult],
 ) -> (serde_json::Map<String, serde_json::Value>, Vec<String>) {
@@ -128,6 +129,9 @@ pub fn summary(
         values.insert(r.name.clone(), serde_json::json!(r.value));
         if let Some(reason) = &r.reason {
             warnings.push(format!("measurement `{}` has no value: {reason}", r.name));
+        }
+        if let Some(cut) = &r.cut {
+            warnings.push(format!("measurement `{}`: {cut}", r.name));
         }
     }
     (values, warnings)

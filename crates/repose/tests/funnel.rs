@@ -89,3 +89,18 @@ fn a_discharge_cut_short_is_reported_as_unfinished_not_as_a_jam() {
     assert!(s["angle_of_repose_deg"].is_null(), "{s:#}");
     assert_eq!(s["experiment"]["phases"][1]["ended_by"], "time limit");
 }
+
+/// The funnel whose settling the run's duration cuts short: the pile, still moving, was measured
+/// and reported as "completed (the settle phase ended on its time limit)"; now it gives no angle
+/// and names the phase.
+#[test]
+fn a_piling_test_the_duration_cuts_short_reports_no_angle() {
+    let case = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/cases/funnel-small.toml");
+    let dir = support::temp("funnel-cut");
+    let text = std::fs::read_to_string(case).unwrap();
+    let cut = dir.join("funnel-cut.toml");
+    std::fs::write(&cut, support::replaced(&text, "FUNNEL_FROM", "FUNNEL_TO")).unwrap();
+    let s = support::assert_unfinished(&cut, &dir.join("out"), "angle_of_repose_deg", "settle");
+    assert_eq!(s["experiment"]["phases"][1]["ended_by"], "funnel empty");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -485,6 +485,96 @@ fn a_particle_that_starts_overlapping_a_wall_is_refused_by_check_and_run() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The reproduction: a sphere placed at its static equilibrium on a plate (an overlap of 0.1 %
+/// of its radius, how a rolling or sliding test starts at rest) was refused (exit 2) while a row
+/// of a particle file was allowed up to `max_overlap_fraction`. One rule for both now: what the
+/// run would refuse at its first step (above max_overlap_fraction, 20 %) is refused by check and
+/// run, naming the particle and the wall; above 1 % a warning; below it nothing.
+#[test]
+fn a_particle_at_its_resting_overlap_runs_and_one_rule_holds_for_both_placements() {
+    let dir = scratch("resting-overlap");
+    let out = dir.join("out").display().to_string();
+    let at = |z: &str| {
+        m_with(&[(
+            "position = [\"0 mm\", \"0 mm\", \"10 mm\"]",
+            &format!("position = [\"0 mm\", \"0 mm\", \"{z}\"]"),
+        )])
+    };
+    // 0.1 % of the 5 mm radius: check and run pass without a word about it.
+    let resting = write(&dir, "resting.toml", &at("4.995 mm"));
+    let r = repose(&["check", &resting], SHORT);
+    assert_eq!(r.code, Some(0), "{}", r.text());
+    assert!(!r.text().contains("overlaps wall"), "{}", r.text());
+    let r = repose(&["run", &resting, "--out", &out, "-q"], SHORT);
+    assert_eq!(r.code, Some(0), "{}", r.text());
+    // 5 %: a warning naming the particle and the wall, in check and in the run's summary.
+    let pressed = write(&dir, "pressed.toml", &at("4.75 mm"));
+    let r = repose(&["check", &pressed], SHORT);
+    assert_eq!(r.code, Some(0), "{}", r.text());
+    assert!(
+        r.stdout.contains("warning:")
+            && r.stdout.contains("particles[0].position")
+            && r.stdout.contains("overlaps wall `plate`"),
+        "{}",
+        r.text()
+    );
+    let r = repose(&["run", &pressed, "--out", &out, "-q"], SHORT);
+    assert_eq!(r.code, Some(0), "{}", r.text());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap())
+            .unwrap();
+    assert!(
+        summary["warnings"]
+            .to_string()
+            .contains("overlaps wall `plate`"),
+        "{summary:#}"
+    );
+    // 40 %: refused, naming the limit.
+    let deep = write(&dir, "deep.toml", &at("3 mm"));
+    for args in [vec!["check", &deep], vec!["run", &deep, "--out", &out]] {
+        let r = repose(&args, SHORT);
+        assert_eq!(r.code, Some(2), "{args:?}: {}", r.text());
+        assert!(
+            r.stderr.contains("particles[0].position")
+                && r.stderr.contains("overlaps wall `plate`")
+                && r.stderr.contains("max_overlap_fraction = 0.2"),
+            "{}",
+            r.stderr
+        );
+    }
+    // The rows of a particle file by the same rule: 0.1 % and 5 % pass (the second warned
+    // about, naming the file and row), 40 % is refused.
+    let header = "x,y,z,vx,vy,vz,wx,wy,wz,radius\n";
+    let rows =
+        |z: f64| format!("{header}0,0,0.03,0,0,0,0,0,0,0.005\n0,0.02,{z},0,0,0,0,0,0,0.005\n");
+    for (z, code, words) in [
+        (0.004995, 0, None),
+        (0.00475, 0, Some("1 row(s) overlap a wall")),
+        (0.003, 2, Some("more than max_overlap_fraction = 0.2")),
+    ] {
+        std::fs::write(dir.join("bed.csv"), rows(z)).unwrap();
+        let case = write(
+            &dir,
+            "file.toml",
+            &m_with(&[(
+                "[[walls]]",
+                "[[particle_files]]\nfile = \"bed.csv\"\nmaterial = \"glass\"\n[[walls]]",
+            )]),
+        );
+        let r = repose(&["check", &case], SHORT);
+        assert_eq!(r.code, Some(code), "{z}: {}", r.text());
+        match words {
+            Some(w) => assert!(
+                r.text().contains(w) && r.text().contains("bed.csv:3"),
+                "{z}: {}",
+                r.text()
+            ),
+            None => assert!(!r.text().contains("overlap"), "{z}: {}", r.text()),
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn an_absurd_thread_count_is_capped_with_a_warning() {
     let dir = scratch("threads");

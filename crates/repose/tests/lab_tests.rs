@@ -349,3 +349,63 @@ fn bulk_density_with_resumes_bit_for_bit(tag: &str, from: &str, to: &str) {
     support::assert_resumes_bit_for_bit(&case, &dir, "0.05 s", &["container.svg", "container.png"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The reproduction: the example with `shocks = 3` and a duration of 1.2 s ends after one of
+/// the three shocks. It reported the density of a bed shaken once (1218 kg/m³ where the whole
+/// protocol gives 1410) as "completed", and a study took it as its response. Now there is no
+/// density, the status names the phase the duration came in, and `repose run` says so.
+#[test]
+fn a_bulk_density_test_the_duration_cuts_short_reports_no_density() {
+    let dir = support::temp("bulk-cut");
+    let base = std::fs::read_to_string(example("bulk-density-spheres.toml")).unwrap();
+    let shaken = support::replaced(
+        &base,
+        "fill_time_limit = \"2 s\"\n",
+        "fill_time_limit = \"2 s\"\nshocks = 3\n",
+    );
+    let case = dir.join("case.toml");
+    let cut = support::replaced(&shaken, "duration = \"3 s\"", "duration = \"1.2 s\"");
+    std::fs::write(&case, cut).unwrap();
+    let s = support::assert_unfinished(&case, &dir.join("out"), "bulk_density", "of 3");
+    assert!(s["experiment"]["measurement_error"].is_string(), "{s:#}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The hopper whose discharge the run's duration cuts short: its rate was fitted to what had
+/// flowed and reported; now it gives none, and names the phase.
+#[test]
+fn a_hopper_discharge_the_duration_cuts_short_reports_no_rate() {
+    let dir = support::temp("hopper-cut");
+    let base = std::fs::read_to_string(example("hopper-discharge-spheres.toml")).unwrap();
+    let case = dir.join("case.toml");
+    let cut = support::replaced(&base, "duration = \"3 s\"", "duration = \"0.6 s\"");
+    std::fs::write(&case, cut).unwrap();
+    let s = support::assert_unfinished(&case, &dir.join("out"), "mass_flow_rate", "discharge");
+    assert_eq!(
+        phases(&s["experiment"])[0],
+        ("fill".into(), "at rest".into())
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A hopper given more particles than it holds at a loose packing (5000 spheres of 4 mm where
+/// its 50 × 80 mm cylinder holds 2812 at a solid fraction of 0.6) is refused in its own keys:
+/// they would wait for room that never comes, and the test run on fewer.
+#[test]
+fn a_hopper_given_more_particles_than_it_holds_is_refused() {
+    let dir = support::temp("hopper-count");
+    let base = std::fs::read_to_string(example("hopper-discharge-spheres.toml")).unwrap();
+    let case = dir.join("case.toml");
+    std::fs::write(&case, support::replaced(&base, "count = 1000", "count = 5000")).unwrap();
+    let o = support::repose(&["check", case.to_str().unwrap()]);
+    let printed = support::text(&o);
+    assert_eq!(o.status.code(), Some(2), "{printed}");
+    assert!(
+        printed.contains("experiment.hopper_discharge.count")
+            && printed.contains("do not fit in the hopper")
+            && printed.contains("lower count to at most 2812")
+            && printed.contains("container_diameter or container_height"),
+        "{printed}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -76,6 +76,13 @@ fn a_lifted_cylinder_leaves_a_heap_whose_angle_is_measured() {
     let cylinder = walls.iter().find(|w| w["name"] == "cylinder").unwrap();
     assert!(cylinder["removed_at"].as_f64().is_some(), "{s:#}");
     assert!(e["lifted_by"].as_f64().unwrap() > 0.0);
+    // The spheres the picture counts, the heap measured and those left out, are the heap's.
+    let pile = &e["pile"];
+    assert_eq!(
+        pile["spheres"].as_u64().unwrap() + pile["spheres_left_out"].as_u64().unwrap(),
+        e["particles"]["in_heap"].as_u64().unwrap(),
+        "{s:#}"
+    );
     for f in ["pile.svg", "pile.png"] {
         assert!(fs::metadata(out.join(f)).unwrap().len() > 0, "{f}");
         assert!(s["outputs"].as_array().unwrap().iter().any(|o| o == f));
@@ -133,4 +140,159 @@ fn lifting_cylinder_against_the_funnel_on_the_papers_pellets() {
     for r in rows {
         println!("{r}");
     }
+}
+
+/// The lifting cylinder whose settling the run's duration cuts short: the heap, still moving,
+/// was measured and reported as "completed (the settle phase ended on its time limit)"; now it
+/// gives no angle and names the phase. Cut in its fill, it names the fill and never lifts.
+#[test]
+fn a_lifting_cylinder_the_duration_cuts_short_reports_no_angle() {
+    let dir = temp("cut");
+    let base = fs::read_to_string(CASE).unwrap();
+    for (duration, phase) in [("SETTLE_CUT", "settle"), ("0.05 s", "fill")] {
+        let case = dir.join(format!("{phase}.toml"));
+        let text = support::replaced(
+            &base,
+            "duration = \"4 s\"",
+            &format!("duration = \"{duration}\""),
+        );
+        fs::write(&case, text).unwrap();
+        let s = support::assert_unfinished(&case, &dir.join(phase), "angle_of_repose_deg", phase);
+        let names = support::phase_names(&s["experiment"]);
+        assert_eq!(names.last().map(String::as_str), Some(phase), "{s:#}");
+    }
+    let _ = fs::remove_dir_all(&dir);
+}
+
+/// The example made into a cylinder of `diameter` × `height` filled with `count` beads, placed
+/// at once (no `rate`), run for `duration`; its path in `dir`.
+fn filled(
+    dir: &Path,
+    name: &str,
+    diameter: &str,
+    height: &str,
+    count: usize,
+    duration: &str,
+) -> PathBuf {
+    let mut text = fs::read_to_string(CASE).unwrap();
+    for (from, to) in [
+        (
+            "cylinder_diameter = \"30 mm\"",
+            format!("cylinder_diameter = \"{diameter}\""),
+        ),
+        (
+            "cylinder_height = \"30 mm\"",
+            format!("cylinder_height = \"{height}\""),
+        ),
+        ("count = 600", format!("count = {count}")),
+        ("rate = \"4000 /s\"\n", String::new()),
+        ("duration = \"4 s\"", format!("duration = \"{duration}\"")),
+    ] {
+        text = support::replaced(&text, from, &to);
+    }
+    let case = dir.join(format!("{name}.toml"));
+    fs::write(&case, text).unwrap();
+    case
+}
+
+/// The reproduction: 6000 beads of 3 mm in a 50 × 80 mm cylinder (a solid fraction of 0.54
+/// when full, as a lab fills one) exited 2 with the factory's hint about keys the preset does not
+/// have ("make the region larger", "rate in place of at"). Random placement stops near a solid
+/// fraction of 0.3, so the preset pours them in at a rate it chooses; `check` says which.
+#[test]
+fn a_cylinder_filled_to_a_loose_packing_is_poured_in_at_a_rate_it_chooses() {
+    let dir = temp("full");
+    let case = filled(&dir, "full", "50 mm", "80 mm", 6000, "4 s");
+    let o = support::repose(&["check", case.to_str().unwrap()]);
+    let printed = support::text(&o);
+    assert_eq!(o.status.code(), Some(0), "{printed}");
+    assert!(
+        printed.contains("fill: 6000 particles made inside the cylinder at ")
+            && !printed.contains("in place of at"),
+        "{printed}"
+    );
+    // More than the cylinder holds at a loose packing: refused in the preset's own words.
+    let case = filled(&dir, "over", "50 mm", "80 mm", 12000, "4 s");
+    let o = support::repose(&["check", case.to_str().unwrap()]);
+    let printed = support::text(&o);
+    assert_eq!(o.status.code(), Some(2), "{printed}");
+    assert!(
+        printed.contains("experiment.lifting_cylinder.count")
+            && printed.contains("do not fit in the cylinder")
+            && printed.contains("cylinder_diameter or cylinder_height")
+            && !printed.contains("region"),
+        "{printed}"
+    );
+    let _ = fs::remove_dir_all(&dir);
+}
+
+/// The pour the preset chooses places every bead: 300 beads of 3 mm in a 20 × 30 mm cylinder
+/// (a solid fraction of 0.45, more than random placement reaches) are all inside, at rest, by
+/// the end of the fill. (The run's duration ends it in the lift.)
+#[test]
+fn the_pour_a_cylinder_chooses_places_every_bead() {
+    let dir = temp("pour");
+    let case = filled(&dir, "pour", "20 mm", "30 mm", 300, "POUR_DURATION");
+    let out = dir.join("out");
+    let o = support::repose(&[
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", support::text(&o));
+    let s = json(&out.join("summary.json"));
+    let e = &s["experiment"];
+    assert_eq!(e["phases"][0]["ended_by"], "at rest", "{s:#}");
+    assert_eq!(e["particles"]["inserted"], 300, "{s:#}");
+    assert_eq!(s["factories"][0]["pending"], 0, "{s:#}");
+    let _ = fs::remove_dir_all(&dir);
+}
+
+/// The 6000 beads of the reproduction, run through their fill: every one is placed.
+///   cargo test --release -p repose --test lifting_cylinder -- --ignored --nocapture
+#[test]
+#[ignore = "a minute or more: 6000 beads poured"]
+fn the_six_thousand_beads_of_the_reproduction_are_all_placed() {
+    let dir = temp("six-thousand");
+    let case = filled(&dir, "full", "50 mm", "80 mm", 6000, "1.5 s");
+    let out = dir.join("out");
+    let o = support::repose(&[
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", support::text(&o));
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["experiment"]["particles"]["inserted"], 6000, "{s:#}");
+    assert_eq!(s["factories"][0]["pending"], 0, "{s:#}");
+    let _ = fs::remove_dir_all(&dir);
+}
+
+/// The reproduction: `lift_speed = "1e9 m/s"` ran and ended "lift unfinished … 0 spheres above
+/// the rim". A lift faster than a bead falls the cylinder's height, √(2gH), is refused, naming
+/// the key and the bound (0.767 m/s for the example's 30 mm).
+#[test]
+fn a_lift_faster_than_free_fall_is_refused() {
+    let dir = temp("lift-speed");
+    let text = support::replaced(
+        &fs::read_to_string(CASE).unwrap(),
+        "lift_speed = \"50 mm/s\"",
+        "lift_speed = \"1e9 m/s\"",
+    );
+    let case = dir.join("fast.toml");
+    fs::write(&case, text).unwrap();
+    let o = support::repose(&["check", case.to_str().unwrap()]);
+    let printed = support::text(&o);
+    assert_eq!(o.status.code(), Some(2), "{printed}");
+    assert!(
+        printed.contains("experiment.lifting_cylinder.lift_speed")
+            && printed.contains("√(2gH) = 0.7672 m/s")
+            && printed.contains("at most 0.7672 m/s"),
+        "{printed}"
+    );
+    let _ = fs::remove_dir_all(&dir);
 }

@@ -66,3 +66,65 @@ fn apex_after_the_first_impact_is_e_squared_h0() {
         "{warnings:?}"
     );
 }
+
+/// The reproduction: a measurement window past the end of the run was averaged over its part
+/// with no warning. `repose check` warns that the window ends after the duration, and the run
+/// says the window was cut, in `summary.json`'s warnings and on stderr; the value is kept (over
+/// the part of the window the run covered).
+#[test]
+fn a_window_past_the_end_of_the_run_is_said_to_be_cut() {
+    let case = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/cases/drop-apex.toml");
+    let dir = std::env::temp_dir().join(format!("repose-window-cut-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(case)
+        .unwrap()
+        .replace("duration = \"0.3 s\"", "duration = \"0.2 s\"")
+        .replace(
+            "window = [\"1 s\", \"2 s\"]",
+            "window = [\"0.1 s\", \"1 s\"]",
+        );
+    let cut = dir.join("cut.toml");
+    std::fs::write(&cut, text).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_repose"))
+        .args(["check", cut.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let printed = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{printed}");
+    assert!(
+        printed.contains("measurements[5].window")
+            && printed.contains("the window [0.1 s, 1 s] ends after the run's duration (0.2 s)"),
+        "{printed}"
+    );
+    let out = dir.join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_repose"))
+        .args([
+            "run",
+            cut.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    let said = "measurement `after_the_end`: the run ended at t = 0.2";
+    assert!(
+        stderr.contains(said) && stderr.contains("inside its window"),
+        "{stderr}"
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(s["measurements"]["after_the_end"].is_number(), "{s:#}");
+    assert!(
+        s["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().contains(said)),
+        "{s:#}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

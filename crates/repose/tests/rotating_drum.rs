@@ -202,3 +202,83 @@ fn a_drum_stopped_in_each_phase_resumes_bit_for_bit() {
     support::assert_resumes_bit_for_bit(&example(), &dir, "0.05 s", &["drum.svg", "drum.png"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The drum whose measuring window the run's duration cuts short: the frames measured so far
+/// were averaged into a dynamic angle and reported; now it gives none and names the phase.
+#[test]
+fn a_drum_the_duration_cuts_short_reports_no_angle() {
+    let dir = support::temp("drum-cut");
+    let base = std::fs::read_to_string(example()).unwrap();
+    let case = dir.join("case.toml");
+    let cut = support::replaced(&base, "duration = \"1.2 s\"", "duration = \"0.9 s\"");
+    std::fs::write(&case, cut).unwrap();
+    let s = support::assert_unfinished(
+        &case,
+        &dir.join("out"),
+        "dynamic_angle_of_repose_deg",
+        "measure",
+    );
+    assert!(
+        !s["experiment"]["frames"].as_array().unwrap().is_empty(),
+        "{s:#}"
+    );
+    assert!(!dir.join("out/drum.png").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The reproduction: a drum at "1e300 rpm" passed `check` and "completed" with half its
+/// particles escaped. A drum above ten times its critical speed ω_c = √(2g/D) (211 rpm for the
+/// example's 40 mm) is refused, naming the key and the bound; one between one and ten times it
+/// (centrifuging, a regime a user may mean) is warned about.
+#[test]
+fn a_drum_faster_than_its_critical_speed_is_warned_about_and_far_faster_refused() {
+    let dir = support::temp("drum-speed");
+    let base = std::fs::read_to_string(example()).unwrap();
+    for (rpm, code) in [("1e300", 2), ("3000", 2), ("300", 0)] {
+        let case = dir.join(format!("{rpm}.toml"));
+        let text = support::replaced(
+            &base,
+            "rotation_speed = \"20 rpm\"",
+            &format!("rotation_speed = \"{rpm} rpm\""),
+        );
+        std::fs::write(&case, text).unwrap();
+        let o = support::repose(&["check", case.to_str().unwrap()]);
+        let printed = support::text(&o);
+        assert_eq!(o.status.code(), Some(code), "{rpm}: {printed}");
+        assert!(
+            printed.contains("experiment.rotating_drum.rotation_speed")
+                && printed.contains("critical speed ω_c = √(2g/D) = 211.5 rpm"),
+            "{rpm}: {printed}"
+        );
+        if code == 2 {
+            assert!(printed.contains("at most 2115 rpm"), "{printed}");
+        } else {
+            assert!(
+                printed.contains("warning:") && printed.contains("centrifuges"),
+                "{printed}"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A count of beads that the drum cannot hold at its loose packing is refused in the drum's
+/// own keys (they would wait for room that never comes, and the test run on fewer).
+#[test]
+fn a_drum_given_more_beads_than_it_holds_is_refused() {
+    let dir = support::temp("drum-count");
+    let base = std::fs::read_to_string(example()).unwrap();
+    let case = dir.join("case.toml");
+    let text = support::replaced(&base, "fill_fraction = 0.5", "count = 1000");
+    std::fs::write(&case, text).unwrap();
+    let o = support::repose(&["check", case.to_str().unwrap()]);
+    let printed = support::text(&o);
+    assert_eq!(o.status.code(), Some(2), "{printed}");
+    assert!(
+        printed.contains("experiment.rotating_drum.count")
+            && printed.contains("do not fit in the drum")
+            && printed.contains("lower count to at most 533"),
+        "{printed}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

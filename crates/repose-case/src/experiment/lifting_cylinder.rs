@@ -229,6 +229,7 @@ pub(crate) fn check(c: &LiftingCylinderSpec, p: &Partial, out: &mut Problems<'_,
         "> 0 (m/s)",
         Some("published lifting-cylinder tests lift at 5 to 50 mm/s"),
     );
+    check_lift_speed(c, p, out);
     crate::validate::check_rest(key, &c.rest, out);
     let mut limits = vec![
         ("fill_time_limit", c.fill_time_limit.si()),
@@ -256,6 +257,36 @@ pub(crate) fn check(c: &LiftingCylinderSpec, p: &Partial, out: &mut Problems<'_,
                 num(total)
             ),
             None,
+        );
+    }
+}
+
+/// Refuses a lift faster than a particle falls the cylinder's height, `√(2gH)`: the cylinder
+/// would leave the column standing in the air, not let it flow out from under the rim, and the
+/// heap would be that of a column dropped, not of the test.
+fn check_lift_speed(c: &LiftingCylinderSpec, p: &Partial, out: &mut Problems<'_, '_>) {
+    let (speed, height) = (c.lift_speed.si(), c.cylinder_height_si());
+    let g = p
+        .simulation
+        .as_ref()
+        .map_or(9.81, |s| crate::units::si3(&s.gravity).length());
+    let fall = (2.0 * g * height).sqrt();
+    if positive(speed) && positive(height) && positive(fall) && speed > fall {
+        out.error(
+            ErrorKind::OutOfRange,
+            join("experiment.lifting_cylinder", "lift_speed"),
+            format!(
+                "lift_speed = {} m/s is faster than a particle falls the cylinder's height: \
+                 √(2gH) = {} m/s for H = {} m, so the cylinder would leave the particles \
+                 standing in the air",
+                exact(speed),
+                num(fall),
+                num(height)
+            ),
+            Some(format!(
+                "at most {} m/s; published lifting-cylinder tests lift at 5 to 50 mm/s",
+                num(fall)
+            )),
         );
     }
 }

@@ -236,6 +236,86 @@ impl Experiment {
     }
 }
 
+/// The solid fraction of a poured bed that a preset's closed container is taken to hold at
+/// most: a loose packing, between random loose packing of frictional spheres (0.555, Onoda &
+/// Liniger 1990) and random close packing (0.64) [-].
+pub const LOOSE_PACKING_FRACTION: f64 = 0.6;
+
+impl Experiment {
+    /// The container the experiment's particles must all fit in, for the count check: its
+    /// volume [m³], the solid fraction it holds at most [-], its name in words, and the keys that
+    /// size it. `None` for the tests whose pour overflows by design (the funnel's excess runs out
+    /// onto the base, the bulk density's is struck off) and for a drum filled by
+    /// `fill_fraction` (which is below 1 by its range).
+    fn container(&self) -> Option<(f64, f64, &'static str, &'static str)> {
+        use std::f64::consts::PI;
+        match self {
+            Experiment::LiftingCylinder(c) => Some((
+                PI * c.cylinder_radius.powi(2) * c.cylinder_height,
+                LOOSE_PACKING_FRACTION,
+                "the cylinder",
+                "cylinder_diameter or cylinder_height",
+            )),
+            Experiment::HopperDischarge(h) => {
+                let (r, big) = (h.outlet_radius, h.container_radius);
+                let cone = PI * h.cylinder_bottom_z / 3.0 * (big * big + big * r + r * r);
+                Some((
+                    PI * big * big * h.container_height + cone,
+                    LOOSE_PACKING_FRACTION,
+                    "the hopper",
+                    "container_diameter or container_height",
+                ))
+            }
+            Experiment::RotatingDrum(d) if d.fill_fraction.is_none() => Some((
+                d.volume(),
+                d.loose_packing_fraction,
+                "the drum",
+                "diameter or length",
+            )),
+            _ => None,
+        }
+    }
+
+    /// The particles the experiment's factory makes [-].
+    fn count(&self) -> usize {
+        self.factory_request().count
+    }
+
+    /// Refuses a count of particles that its closed container cannot hold at a loose packing,
+    /// in the preset's own keys: they would wait in the factory's region for room that never
+    /// comes, and the test would run on fewer particles than the case asks for.
+    pub(crate) fn check_capacity(
+        &self,
+        key: &str,
+        mean_body_volume: f64,
+        out: &mut crate::validate::Problems<'_, '_>,
+    ) {
+        let Some((volume, packing, what, keys)) = self.container() else {
+            return;
+        };
+        let holds = (packing * volume / mean_body_volume).floor();
+        let count = self.count();
+        if !(holds.is_finite() && count as f64 > holds) {
+            return;
+        }
+        let fraction = count as f64 * mean_body_volume / volume;
+        out.error(
+            crate::errors::ErrorKind::OutOfRange,
+            crate::document::join(key, "count"),
+            format!(
+                "count = {count} particles do not fit in {what}: their volume is {} of its \
+                 {} m³, and a poured bed packs at a solid fraction of about {} at most",
+                crate::validate::num(fraction),
+                crate::validate::num(volume),
+                crate::validate::num(packing)
+            ),
+            Some(format!(
+                "lower count to at most {holds}, or make {what} larger ({keys})"
+            )),
+        );
+    }
+}
+
 /// The experiment a case file names: its schema section.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Chosen<'a> {

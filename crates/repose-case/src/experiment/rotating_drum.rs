@@ -523,7 +523,57 @@ pub(crate) fn check_drum(d: &RotatingDrumSpec, p: &Partial, out: &mut Problems<'
                  none, nothing holds the bed at the bottom of the drum",
                 Some("leave gravity out (the default is [0, 0, -9.81])".into()),
             );
+        } else {
+            check_speed(d, g.x.hypot(g.z), out);
         }
+    }
+}
+
+/// The most a drum may turn, in multiples of its critical speed [-]: at the critical speed
+/// `ω_c = √(2g/D)` (Froude number 1) the bed is held against the shell all the way round, so a
+/// faster drum is centrifuging, a regime a user may mean to run; at ten times it (Froude number
+/// 100, the shell pressing the bed with a hundred times its weight) there has long been no free
+/// surface left, and a faster one only flings particles through the shell between steps.
+pub const MAX_CRITICAL_SPEEDS: f64 = 10.0;
+
+/// Warns about a drum turning faster than its critical speed, and refuses one faster than
+/// [`MAX_CRITICAL_SPEEDS`] times it (`g` the gravity across the axis [m/s²]).
+fn check_speed(d: &RotatingDrumSpec, g: f64, out: &mut Problems<'_, '_>) {
+    let (omega, diameter) = (d.rotation_speed.si().abs(), d.diameter.si());
+    if !(omega.is_finite() && omega > 0.0 && positive(diameter)) {
+        return;
+    }
+    let critical = (2.0 * g / diameter).sqrt();
+    let times = omega / critical;
+    let rpm = |w: f64| w * 60.0 / std::f64::consts::TAU;
+    let key = "experiment.rotating_drum.rotation_speed";
+    let says = format!(
+        "rotation_speed = {} rpm is {} times the drum's critical speed ω_c = √(2g/D) = {} rpm, \
+         at which the bed is held against the shell all the way round",
+        num(rpm(omega)),
+        num(times),
+        num(rpm(critical))
+    );
+    if times > MAX_CRITICAL_SPEEDS {
+        out.error(
+            ErrorKind::OutOfRange,
+            key,
+            format!(
+                "{says}: more than {} times it leaves no surface to measure",
+                num(MAX_CRITICAL_SPEEDS)
+            ),
+            Some(format!(
+                "at most {} rpm ({} × ω_c); the GranuDrum runs 2 to 60 rpm",
+                num(MAX_CRITICAL_SPEEDS * rpm(critical)),
+                num(MAX_CRITICAL_SPEEDS)
+            )),
+        );
+    } else if times > 1.0 {
+        out.warn(
+            key,
+            format!("{says}: the bed centrifuges, and its surface angle means little"),
+            None,
+        );
     }
 }
 

@@ -94,8 +94,9 @@ pub enum DrumStatus {
     /// The factory could not insert every particle within `fill_time_limit`; the test went on
     /// with those inserted.
     FillIncomplete { inserted: usize, requested: usize },
-    /// The run's duration came before the measuring window ended: the frames so far are kept.
-    DurationReached,
+    /// The run's duration came in this phase, before the measuring window ended: the frames so
+    /// far are kept, and no angle is reported.
+    Unfinished(&'static str),
     /// The run went unstable.
     Unstable(Instability),
 }
@@ -113,9 +114,9 @@ impl DrumStatus {
                  all within fill_time_limit (lower fill_fraction or count, or raise \
                  experiment.rotating_drum.fill_time_limit)"
             ),
-            DrumStatus::DurationReached => "duration reached before the end of the measuring \
-                window: the frames so far are averaged (raise simulation.duration)"
-                .into(),
+            DrumStatus::Unfinished(phase) => {
+                crate::experiment::phases::unfinished(phase, "dynamic angle")
+            }
             DrumStatus::Unstable(e) => format!("unstable: {e}"),
         }
     }
@@ -139,8 +140,11 @@ pub struct DrumOutcome {
 }
 
 impl DrumOutcome {
-    /// The mean angle over the frames.
+    /// The mean angle over the frames; none when the run's duration cut the test short.
     pub fn summary(&self) -> Option<AngleSummary> {
+        if let DrumStatus::Unfinished(_) = self.status {
+            return None;
+        }
         summarize(&self.frames)
     }
 }
@@ -262,7 +266,7 @@ pub fn run_from<E>(
             }
             Ok(PhaseEnd::DurationReached) => {
                 return Ok(Some(
-                    state.outcome(progress.records.clone(), DrumStatus::DurationReached),
+                    state.outcome(progress.records.clone(), DrumStatus::Unfinished(name)),
                 ));
             }
             Ok(PhaseEnd::TimeLimit) => {

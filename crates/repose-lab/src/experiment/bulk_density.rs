@@ -20,7 +20,8 @@ use serde_json::{Map, Value, json};
 use super::Report;
 use super::heap::phases_json;
 use super::phases::{
-    Phase, PhaseEnd, PhaseObserver, PhaseRecord, Progress, at_rest, check_steps, step_phase,
+    Phase, PhaseEnd, PhaseObserver, PhaseRecord, Progress, UNFINISHED_PHASE, at_rest, check_steps,
+    step_phase, unfinished,
 };
 use crate::bulk::{Container, Shock, StruckOff, StruckOffError, struck_off};
 use crate::plots::{Curve, LegendPosition, Level, PlotSpec, Point, Series, palette, write_plot};
@@ -34,9 +35,12 @@ pub const PHASES: [&str; 5] = ["pour", "shock", "settle", "refill", "top-up"];
 pub enum BulkStatus {
     /// Every phase ended at rest.
     Completed,
-    /// A phase ran into its time limit or the run's duration before the bed was at rest; the
-    /// bed is measured, with this warning.
+    /// A phase ran into its time limit before the bed was at rest; the bed is measured, with
+    /// this warning.
     NotAtRest(&'static str),
+    /// The run's duration came in this phase (in words: `shock 2 of 3`), before the end of the
+    /// protocol: no bulk density is reported.
+    Unfinished(String),
     /// The run went unstable.
     Unstable(Instability),
     /// The refill could not be scheduled (not expected: the case's values are checked).
@@ -51,6 +55,7 @@ impl BulkStatus {
             BulkStatus::NotAtRest(phase) => {
                 format!("completed (the {phase} phase ended before the bed was at rest)")
             }
+            BulkStatus::Unfinished(phase) => unfinished(phase, "bulk density"),
             BulkStatus::Unstable(e) => format!("unstable: {e}"),
             BulkStatus::Failed(why) => format!("failed: {why}"),
         }
@@ -74,6 +79,19 @@ fn phase_name(k: usize, shocks: usize, refill: bool) -> &'static str {
         k if k == 1 + 2 * shocks => PHASES[3],
         k if k % 2 == 1 => PHASES[1],
         _ => PHASES[2],
+    }
+}
+
+/// The phase at index `k` of the records in words: `pour`, `shock 2 of 3`, `settle after shock
+/// 2 of 3`, `refill`, `top-up 1`.
+fn phase_label(k: usize, shocks: usize, refill: bool) -> String {
+    let name = phase_name(k, shocks, refill);
+    let shock = k.div_ceil(2);
+    match name {
+        "shock" => format!("shock {shock} of {shocks}"),
+        "settle" => format!("settle after shock {shock} of {shocks}"),
+        "top-up" => format!("top-up {}", k - fixed_phases(shocks, refill) + 1),
+        _ => name.to_string(),
     }
 }
 
@@ -207,10 +225,10 @@ pub fn run_from<E>(
             Ok(why) if name == "shock" => {
                 shock.impact(&mut sim.world, gravity);
                 if why == PhaseEnd::DurationReached {
-                    return Ok(Some(finish(progress)));
+                    return Ok(Some(cut_short(progress, k, b)));
                 }
             }
-            Ok(PhaseEnd::DurationReached) => return Ok(Some(finish(progress))),
+            Ok(PhaseEnd::DurationReached) => return Ok(Some(cut_short(progress, k, b))),
             Ok(_) => {}
         }
     }
@@ -224,6 +242,14 @@ fn finish(progress: &Progress) -> BulkOutcome {
     BulkOutcome {
         phases: progress.records.clone(),
         status: late.map_or(BulkStatus::Completed, |r| BulkStatus::NotAtRest(r.name)),
+    }
+}
+
+/// The outcome of a test whose phase at index `k` the run's duration cut short.
+fn cut_short(progress: &Progress, k: usize, b: &BulkDensity) -> BulkOutcome {
+    BulkOutcome {
+        phases: progress.records.clone(),
+        status: BulkStatus::Unfinished(phase_label(k, b.shocks as usize, b.refill_count > 0)),
     }
 }
 
@@ -245,7 +271,9 @@ pub(crate) fn report(
     case_name: &str,
 ) -> Result<Report, String> {
     let measured = match &outcome.status {
-        BulkStatus::Unstable(_) | BulkStatus::Failed(_) => Err(outcome.status.describe()),
+        BulkStatus::Unstable(_) | BulkStatus::Failed(_) | BulkStatus::Unfinished(_) => {
+            Err(outcome.status.describe())
+        }
         _ => struck_off(&sim.world, container(b), column(b, sim)).map_err(|e| e.to_string()),
     };
     let top_ups = outcome
@@ -285,6 +313,9 @@ pub(crate) fn report(
             v["bulk_density"] = Value::Null;
             v["measurement_error"] = json!(why);
         }
+    }
+    if let BulkStatus::Unfinished(phase) = &outcome.status {
+        v[UNFINISHED_PHASE] = json!(phase);
     }
     let mut responses = Map::new();
     responses.insert(
@@ -447,7 +478,7 @@ pub(crate) fn outline() -> super::outline::Outline {
         "strike_off": text(),
         "bulk_density": n, "solid_fraction": n, "mass_inside": n, "count_inside": n,
         "struck_off": n, "lowest_surface_before_strike": n,
-        "measurement_error": text(),
+        "measurement_error": text(), "unfinished_phase": text(),
     });
     Outline::new(v, &RESPONSES)
 }

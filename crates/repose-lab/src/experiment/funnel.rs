@@ -17,7 +17,8 @@ use repose_dem::health::Instability;
 use repose_dem::stepper::Simulation;
 
 use super::phases::{
-    Phase, PhaseEnd, PhaseObserver, PhaseRecord, Progress, at_rest, check_steps, step_phase,
+    Phase, PhaseEnd, PhaseObserver, PhaseRecord, Progress, UNFINISHED_PHASE, at_rest, check_steps,
+    step_phase, unfinished,
 };
 
 /// What the phase runner needs to know about the apparatus.
@@ -61,6 +62,9 @@ pub enum FunnelStatus {
         /// Pellets still above the outlet.
         in_funnel: usize,
     },
+    /// The run's duration came in this phase (the fill or the settle), before the end of the
+    /// protocol: no angle is reported.
+    Unfinished(&'static str),
     /// The run went unstable.
     Unstable(Instability),
 }
@@ -98,7 +102,20 @@ impl FunnelStatus {
                      funnel, not at rest (so not a jam); no angle (raise {key})"
                 )
             }
+            FunnelStatus::Unfinished(phase) => unfinished(phase, "angle"),
             FunnelStatus::Unstable(e) => format!("unstable: {e}"),
+        }
+    }
+
+    /// The phase the run's duration cut short, if it did.
+    pub fn unfinished_phase(&self) -> Option<&'static str> {
+        match self {
+            FunnelStatus::Unfinished(phase) => Some(phase),
+            FunnelStatus::DischargeUnfinished {
+                ended_by: PhaseEnd::DurationReached,
+                ..
+            } => Some(PHASES[1]),
+            _ => None,
         }
     }
 
@@ -239,6 +256,7 @@ pub fn run_from<E>(
             Ok(why) => why,
         };
         let stop = match (phase, why) {
+            (0 | 2, PhaseEnd::DurationReached) => Some(FunnelStatus::Unfinished(name)),
             (1, PhaseEnd::FunnelEmpty) | (0, _) => None,
             (1, PhaseEnd::FlowStopped) => Some(if pile_at_outlet(sim, phases) {
                 FunnelStatus::PileReachedOutlet
@@ -328,6 +346,9 @@ pub(crate) fn report(
         },
     });
     heap::add_to_summary(&mut v, &measured);
+    if let Some(phase) = outcome.status.unfinished_phase() {
+        v[UNFINISHED_PHASE] = json!(phase);
+    }
     let mut responses = Map::new();
     responses.insert(
         "angle_of_repose_deg".into(),
@@ -430,6 +451,7 @@ pub(crate) fn outline() -> Outline {
         "particles": { "inserted": n, "fell_off_the_base": n, "left_in_funnel": n, "on_base": n },
     });
     heap::add_to_outline(&mut v);
+    v[UNFINISHED_PHASE] = text();
     Outline::new(v, &RESPONSES)
 }
 

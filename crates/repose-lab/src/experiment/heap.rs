@@ -84,6 +84,10 @@ pub fn add_to_summary(v: &mut Value, measured: &Result<Measured, String>) {
                 },
             });
             v["pile"] = json!({ "spheres": r.spheres, "bodies": r.bodies, "height": r.height, "base_radius": r.base_radius });
+            // The spheres on the base the measurement left out (beyond the base's edge or below
+            // its surface): what the picture counts apart.
+            v["pile"]["spheres_left_out"] =
+                json!(m.pile.dropped_below() + m.pile.dropped_outside());
         }
         Err(why) => {
             v["angle_of_repose_deg"] = Value::Null;
@@ -125,7 +129,9 @@ pub fn add_to_outline(v: &mut Value) {
     v["methods"] = json!({
         "height_base": method.clone(), "surface_fit": method.clone(), "silhouette": method,
     });
-    v["pile"] = json!({ "spheres": n, "bodies": n, "height": n, "base_radius": n });
+    v["pile"] = json!({
+        "spheres": n, "bodies": n, "height": n, "base_radius": n, "spheres_left_out": n,
+    });
     v["measurement_error"] = text();
 }
 

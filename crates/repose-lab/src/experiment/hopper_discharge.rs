@@ -17,7 +17,8 @@ use serde_json::{Map, Value, json};
 
 use super::outline::{Outline, each, number, text};
 use super::phases::{
-    Phase, PhaseEnd, PhaseObserver, PhaseRecord, Progress, at_rest, check_steps, step_phase,
+    Phase, PhaseEnd, PhaseObserver, PhaseRecord, Progress, UNFINISHED_PHASE, at_rest, check_steps,
+    step_phase, unfinished,
 };
 use super::terminal as words;
 use super::{Report, heap, heap::phases_json};
@@ -40,9 +41,12 @@ pub enum HopperStatus {
     /// The flow stopped with particles over the orifice: an arch jammed it. The rate is fitted
     /// to what flowed, with this warning.
     Jammed,
-    /// The discharge was still going when its time limit or the run's duration came; the rate
-    /// is fitted to what flowed, with this warning.
+    /// The discharge was still going when its time limit came; the rate is fitted to what
+    /// flowed, with this warning.
     DischargeUnfinished(PhaseEnd),
+    /// The run's duration came in this phase, before the end of the protocol: no rate is
+    /// reported.
+    Unfinished(&'static str),
     /// The run went unstable.
     Unstable(Instability),
 }
@@ -69,6 +73,7 @@ impl HopperStatus {
                     why.as_str()
                 )
             }
+            HopperStatus::Unfinished(phase) => unfinished(phase, "mass flow rate"),
             HopperStatus::Unstable(e) => format!("unstable: {e}"),
         }
     }
@@ -204,6 +209,9 @@ pub fn run_from<E>(
             Err(e) => return Ok(Some(finish(progress, HopperStatus::Unstable(e)))),
             Ok(why) => why,
         };
+        if why == PhaseEnd::DurationReached {
+            return Ok(Some(finish(progress, HopperStatus::Unfinished(step.name))));
+        }
         if phase == 1 {
             let status = match why {
                 PhaseEnd::HopperEmpty => HopperStatus::Completed,
@@ -237,7 +245,10 @@ fn finish(progress: &Progress, status: HopperStatus) -> HopperOutcome {
 
 /// Whether the rate can be fitted after this ending.
 fn measurable(status: &HopperStatus) -> bool {
-    !matches!(status, HopperStatus::Unstable(_))
+    !matches!(
+        status,
+        HopperStatus::Unstable(_) | HopperStatus::Unfinished(_)
+    )
 }
 
 /// Fits the rate, draws the curve, and writes the `experiment` object of `summary.json`.
@@ -321,6 +332,9 @@ pub(crate) fn report(
             v["mass_flow_rate"] = Value::Null;
             v["measurement_error"] = json!(why);
         }
+    }
+    if let HopperStatus::Unfinished(phase) = outcome.status {
+        v[UNFINISHED_PHASE] = json!(phase);
     }
     let mut responses = Map::new();
     responses.insert(
@@ -483,7 +497,7 @@ pub(crate) fn outline() -> Outline {
             "intercept": n, "residual_rms": n,
         },
         "measured_over_beverloo": n,
-        "measurement_error": text(),
+        "measurement_error": text(), "unfinished_phase": text(),
     });
     Outline::new(v, &RESPONSES)
 }

@@ -17,7 +17,8 @@ use serde_json::{Map, Value, json};
 
 use super::outline::{Outline, number, text};
 use super::phases::{
-    Phase, PhaseEnd, PhaseObserver, PhaseRecord, Progress, at_rest, check_steps, step_phase,
+    Phase, PhaseEnd, PhaseObserver, PhaseRecord, Progress, UNFINISHED_PHASE, at_rest, check_steps,
+    step_phase, unfinished,
 };
 use super::terminal as words;
 use super::{Report, heap};
@@ -40,6 +41,9 @@ pub enum CylinderStatus {
         /// Component spheres whose top is still above the rim.
         under_rim: usize,
     },
+    /// The run's duration came in this phase (the fill or the settle), before the end of the
+    /// protocol: no angle is reported.
+    Unfinished(&'static str),
     /// The run went unstable.
     Unstable(Instability),
 }
@@ -69,7 +73,20 @@ impl CylinderStatus {
                      the cylinder's rim; no angle (raise {key})"
                 )
             }
+            CylinderStatus::Unfinished(phase) => unfinished(phase, "angle"),
             CylinderStatus::Unstable(e) => format!("unstable: {e}"),
+        }
+    }
+
+    /// The phase the run's duration cut short, if it did.
+    pub fn unfinished_phase(&self) -> Option<&'static str> {
+        match self {
+            CylinderStatus::Unfinished(phase) => Some(phase),
+            CylinderStatus::NotCleared {
+                ended_by: PhaseEnd::DurationReached,
+                ..
+            } => Some(PHASES[1]),
+            _ => None,
         }
     }
 
@@ -176,6 +193,7 @@ pub(crate) fn run_from<E>(
             take_away(sim, wall, why == PhaseEnd::Cleared);
         }
         let stop = match (phase, why) {
+            (0 | 2, PhaseEnd::DurationReached) => Some(CylinderStatus::Unfinished(name)),
             (0, _) | (1, PhaseEnd::Cleared) => None,
             (1, why) => Some(CylinderStatus::NotCleared {
                 ended_by: why,
@@ -274,6 +292,9 @@ pub(crate) fn report(
         v["plate_radius"] = json!(exp.plate_radius);
     }
     heap::add_to_summary(&mut v, &measured);
+    if let Some(phase) = outcome.status.unfinished_phase() {
+        v[UNFINISHED_PHASE] = json!(phase);
+    }
     let mut responses = Map::new();
     responses.insert(
         "angle_of_repose_deg".into(),
@@ -350,6 +371,7 @@ pub(crate) fn outline(exp: &LiftingCylinder) -> Outline {
         v["plate_radius"] = number();
     }
     heap::add_to_outline(&mut v);
+    v[UNFINISHED_PHASE] = text();
     Outline::new(v, &RESPONSES)
 }
 

@@ -342,3 +342,16 @@ pub fn step_phase<E>(
     progress.end_phase(sim, phase.name, current, clock, &ended);
     Ok(Some(ended))
 }
+
+/// The status in words of a test whose protocol the run's duration cut short in `phase` (the
+/// phase in words: `settle`, `shock 2 of 3`): the test reports no `value`.
+pub fn unfinished(phase: &str, value: &str) -> String {
+    format!(
+        "unfinished: the run's duration came in the {phase} phase, before the end of the \
+         protocol; no {value} (raise simulation.duration)"
+    )
+}
+
+/// The key of an experiment's part of `summary.json` that names the phase the run's duration
+/// cut short (written only then).
+pub const UNFINISHED_PHASE: &str = "unfinished_phase";

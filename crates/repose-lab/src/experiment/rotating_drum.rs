@@ -11,11 +11,14 @@ use repose_dem::world::Wall;
 use serde_json::{Map, Value, json};
 
 use super::outline::{Outline, each, number, text};
+use super::phases::UNFINISHED_PHASE;
 use super::terminal as words;
 use super::{Report, heap, heap::phases_json};
 use crate::drum::picture::{DrumView, write_cross_section};
 use crate::drum::regime::{describe, froude_number, regimes};
-use crate::drum::{DrumFrame, DrumOutcome, DrumPhases, PHASES as DRUM_PHASES, SurfaceOptions};
+use crate::drum::{
+    DrumFrame, DrumOutcome, DrumPhases, DrumStatus, PHASES as DRUM_PHASES, SurfaceOptions,
+};
 
 /// The names of the phases, in order.
 pub const PHASES: [&str; 3] = DRUM_PHASES;
@@ -168,13 +171,17 @@ pub fn summary(d: &RotatingDrum, outcome: &DrumOutcome, sim: &Simulation) -> Val
         }
         None => {
             v["dynamic_angle_of_repose_deg"] = Value::Null;
-            v["measurement_error"] = json!(
-                outcome
+            v["measurement_error"] = json!(match outcome.status {
+                DrumStatus::Unfinished(_) => outcome.status.describe(),
+                _ => outcome
                     .last_failure
                     .clone()
-                    .unwrap_or_else(|| "no frame was measured".to_string())
-            );
+                    .unwrap_or_else(|| "no frame was measured".to_string()),
+            });
         }
+    }
+    if let DrumStatus::Unfinished(phase) = outcome.status {
+        v[UNFINISHED_PHASE] = json!(phase);
     }
     v
 }
@@ -246,7 +253,7 @@ pub(crate) fn outline() -> Outline {
         "failed_frames": n,
         "dynamic_angle_of_repose_deg": n, "dynamic_angle_sd_deg": n,
         "dynamic_angle_range_deg": [n, n],
-        "measurement_error": text(),
+        "measurement_error": text(), "unfinished_phase": text(),
     });
     Outline::new(v, &RESPONSES)
 }

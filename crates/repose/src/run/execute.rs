@@ -228,6 +228,12 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
         (None, None) => "completed".to_string(),
     };
     let mut summary = driver.summary(&sim, status);
+    // The measurements without a value or with a cut window: said at the end as well as in
+    // summary.json.
+    let (_, measured) = crate::measurements::summary(&driver.measurements.results(sim.world.time));
+    for w in &measured {
+        eprintln!("warning: {w}");
+    }
     if let Some(mut r) = report {
         summary.angle_of_repose_deg = r
             .responses

@@ -785,4 +785,34 @@ mod tests {
             r.detail
         );
     }
+
+    /// A lab test the run's duration cut short is a run without a response, even for a number
+    /// its summary still holds (a phase's end, a measurement over its window).
+    #[test]
+    fn a_run_whose_protocol_the_duration_cut_short_has_no_response() {
+        let run = Run {
+            id: "p000-r00".into(),
+            point: 0,
+            repeat: 0,
+            seed: 1,
+        };
+        let status = repose_lab::experiment::phases::unfinished("shock 2 of 3", "bulk density");
+        let cut = serde_json::json!({"status": status, "bulk_density": null,
+            "measurements": {"top": 0.04}, "experiment": {"status": status, "bulk_density": null,
+            "unfinished_phase": "shock 2 of 3", "measurement_error": status}});
+        for response in ["bulk_density", "measurements.top"] {
+            let r = result_of(&run, &cut, response, false);
+            assert_eq!(
+                (r.status, r.response),
+                (RunStatus::NoResponse, None),
+                "{response}"
+            );
+            assert!(
+                r.detail
+                    .starts_with("unfinished: the run's duration came in the shock 2 of 3 phase"),
+                "{}",
+                r.detail
+            );
+        }
+    }
 }

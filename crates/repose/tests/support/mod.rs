@@ -113,6 +113,44 @@ pub fn phases(e: &serde_json::Value) -> Vec<(String, String)> {
         .collect()
 }
 
+/// Runs `case` (a lab test whose protocol the run's duration cuts short) into `out` and checks
+/// what it reports: exit 0, no number at the top-level response `response` nor under
+/// `experiment`, a status (the run's and the experiment's) that says the test is unfinished and
+/// names the phase (`unfinished_phase`, which contains `phase`), and `repose run` printing that
+/// status. Returns the summary.
+pub fn assert_unfinished(
+    case: &Path,
+    out: &Path,
+    response: &str,
+    phase: &str,
+) -> serde_json::Value {
+    let o = repose(&[
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let printed = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{printed}");
+    let s = json(&out.join("summary.json"));
+    let e = &s["experiment"];
+    assert!(s[response].is_null() && e[response].is_null(), "{s:#}");
+    let named = e["unfinished_phase"]
+        .as_str()
+        .unwrap_or_else(|| panic!("{s:#}"));
+    assert!(named.contains(phase), "{named}: {s:#}");
+    let status = s["status"].as_str().unwrap();
+    assert_eq!(e["status"], s["status"]);
+    assert!(
+        status.starts_with(&format!(
+            "unfinished: the run's duration came in the {named} phase"
+        )) && status.contains("raise simulation.duration"),
+        "{status}"
+    );
+    assert!(printed.contains(status), "{printed}");
+    s
+}
+
 /// Starts the repose binary with `args`, its output captured (for `wait_with_output`).
 pub fn spawn(args: &[&str]) -> std::process::Child {
     Command::new(env!("CARGO_BIN_EXE_repose"))
