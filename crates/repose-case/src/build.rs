@@ -2,7 +2,7 @@
 //! pair table, bodies from explicit particles and particle files, walls, the time step from the
 //! Rayleigh times, and the fully resolved case as TOML.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use glam::{DQuat, DVec3};
