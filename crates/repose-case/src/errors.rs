@@ -190,7 +190,7 @@ pub fn excerpt(value: &str) -> String {
 
 /// `text` with every quoted value longer than [`MAX_QUOTED_CHARS`] replaced by its
 /// [`excerpt`], and cut at [`MAX_PART_CHARS`].
-fn shorten(text: &str) -> std::borrow::Cow<'_, str> {
+pub fn shorten(text: &str) -> std::borrow::Cow<'_, str> {
     if text.len() <= MAX_QUOTED_CHARS {
         return text.into();
     }

@@ -193,7 +193,7 @@ fn run_study(args: &cli::StudyArgs, mode: study::Mode) -> ExitCode {
             eprintln!("error: --jobs must be at least 1");
             return ExitCode::from(EXIT_BAD_INPUT);
         }
-        let scheduler = match scheduler_of(args, &study::slurm::Scheduler::Local) {
+        let scheduler = match scheduler_of(args, &study::slurm::Scheduler::Local, &Default::default()) {
             Ok(sc) => sc,
             Err(message) => {
                 eprintln!("error: {message}");
@@ -217,7 +217,7 @@ fn run_study(args: &cli::StudyArgs, mode: study::Mode) -> ExitCode {
         eprintln!("error: --jobs must be at least 1");
         return ExitCode::from(EXIT_BAD_INPUT);
     }
-    let scheduler = match scheduler_of(args, &s.scheduler) {
+    let scheduler = match scheduler_of(args, &s.scheduler, &s.slurm) {
         Ok(sc) => sc,
         Err(message) => {
             eprintln!("error: {message}");
@@ -348,13 +348,16 @@ fn run_study(args: &cli::StudyArgs, mode: study::Mode) -> ExitCode {
     }
 }
 
-/// `--scheduler` and the Slurm options beside it, over the study file's: `None` when the
-/// command line says nothing (the study file decides).
+/// `--scheduler` and the Slurm options beside it, over the study file's (`file_default`, and
+/// its `[slurm]` options `file_slurm`, which `--scheduler slurm` starts from whatever the file's
+/// `scheduler` says): `None` when the command line says nothing (the study file decides). Each
+/// option given replaces the file's; `--sbatch-arg`s come after the file's `sbatch_args`.
 fn scheduler_of(
     args: &cli::StudyArgs,
     file_default: &study::slurm::Scheduler,
+    file_slurm: &study::slurm::SlurmOptions,
 ) -> Result<Option<study::slurm::Scheduler>, String> {
-    use study::slurm::Scheduler;
+    use study::slurm::{Scheduler, control_words};
     let slurm_flags = args.partition.is_some()
         || args.time_limit.is_some()
         || args.cpus_per_run.is_some()
@@ -370,7 +373,7 @@ fn scheduler_of(
             return Ok(Some(Scheduler::Local));
         }
         (_, Scheduler::Slurm(o)) => o.clone(),
-        (Some(cli::SchedulerArg::Slurm), Scheduler::Local) => Default::default(),
+        (Some(cli::SchedulerArg::Slurm), Scheduler::Local) => file_slurm.clone(),
         (None, Scheduler::Local) => {
             if slurm_flags {
                 return Err("the Slurm options need --scheduler slurm (or scheduler = \"slurm\" in the study file)".into());
@@ -378,6 +381,18 @@ fn scheduler_of(
             return Ok(None);
         }
     };
+    // Each value goes into a job script's line: a line break in one would start a command.
+    let texts = [
+        ("--partition", args.partition.as_deref()),
+        ("--time-limit", args.time_limit.as_deref()),
+        ("--memory", args.memory.as_deref()),
+    ];
+    let args_texts = args.sbatch_args.iter().map(|a| ("--sbatch-arg", Some(a.as_str())));
+    for (key, value) in texts.into_iter().chain(args_texts) {
+        if let Some(words) = value.and_then(control_words) {
+            return Err(format!("{key}: {words}"));
+        }
+    }
     if let Some(p) = &args.partition {
         options.partition = Some(p.clone());
     }
@@ -408,7 +423,8 @@ fn scheduler_of(
         if let Some(a) = args.sbatch_args.iter().find(|a| !a.starts_with('-')) {
             return Err(format!("--sbatch-arg: '{a}' is not an sbatch option"));
         }
-        options.sbatch_args = args.sbatch_args.clone();
+        // After the file's: sbatch takes the last of an option given twice.
+        options.sbatch_args.extend(args.sbatch_args.iter().cloned());
     }
     if let Some(m) = args.max_running {
         if m == 0 {

@@ -235,3 +235,217 @@ fn bad_files_exit_2_naming_the_key() {
         "{t}"
     );
 }
+
+/// A Bayesian file of one target (the ball drop's apex) with `parameters` and `extra` keys in
+/// `[calibration]`, written into `dir`.
+fn bayes_file(dir: &std::path::Path, extra: &str, parameters: &str) -> std::path::PathBuf {
+    let drop = root().join("cases/calibration/ball-drop.toml");
+    let path = dir.join("c.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "[calibration]\nname = \"x\"\nmethod = \"bayesian\"\n{extra}\n{parameters}\n\
+             [[calibration.targets]]\nname = \"bounce\"\nbase_case = '{}'\n\
+             response = \"measurements.apex\"\nmean = 0.0195\ntolerance = 0.0005\n",
+            drop.display()
+        ),
+    )
+    .unwrap();
+    path
+}
+
+const E: &str = "[[calibration.parameters]]\nname = \"e\"\npath = \"interactions[glass,steel].restitution\"\nrange = [0.3, 0.9]\n";
+
+/// `repose calibrate FILE --out DIR/out -q`, and whether any run folder was made.
+fn calibrate_in(dir: &std::path::Path, file: &std::path::Path) -> (std::process::Output, bool) {
+    let out = dir.join("out");
+    let _ = std::fs::remove_dir_all(&out);
+    let o = repose(&[
+        "calibrate",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    (o, out.join("runs").exists())
+}
+
+/// Issue 27: calibration files that calibrate something else are refused before any run
+/// (exit 2, naming the key): two parameters that write one key (a restitution then reported as
+/// "μ_roll identified"), `path = []`, `range = [0.3, 0.5, 0.9]` (read as [0.3, 0.5]), a
+/// parameter that `calibration.set` or a target's `set` also writes; a misspelt measurement
+/// response is refused before any run as well.
+#[test]
+fn files_that_calibrate_something_else_are_refused_before_any_run() {
+    let dir = temp("something-else");
+    let cases = [
+        (
+            "budget = 30".to_string(),
+            format!(
+                "{E}[[calibration.parameters]]\nname = \"μ_roll\"\npath = \"interactions[steel,glass].restitution\"\nrange = [0.01, 0.05]\n"
+            ),
+            "calibration.parameters[1].path",
+        ),
+        (
+            "budget = 30".into(),
+            E.replace("path = \"interactions[glass,steel].restitution\"", "path = []"),
+            "calibration.parameters[0].path",
+        ),
+        (
+            "budget = 30".into(),
+            E.replace("[0.3, 0.9]", "[0.3, 0.5, 0.9]"),
+            "calibration.parameters[0].range",
+        ),
+        (
+            "budget = 30\nset = { \"interactions[glass,steel].restitution\" = 0.5 }".into(),
+            E.to_string(),
+            "calibration.parameters[0].path",
+        ),
+    ];
+    for (extra, parameters, key) in &cases {
+        let file = bayes_file(&dir, extra, parameters);
+        let (o, ran) = calibrate_in(&dir, &file);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{key}: {t}");
+        assert!(t.contains(&format!("{key}: ")), "{key}: {t}");
+        assert!(!ran, "{key}: runs were made");
+    }
+    // A target's own set on a calibrated key.
+    let file = bayes_file(&dir, "budget = 30", E);
+    let text_of = std::fs::read_to_string(&file).unwrap().replace(
+        "tolerance = 0.0005\n",
+        "tolerance = 0.0005\nset = { \"interactions[glass,steel].restitution\" = 0.5 }\n",
+    );
+    std::fs::write(&file, text_of).unwrap();
+    let (o, ran) = calibrate_in(&dir, &file);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(
+        t.contains("calibration.targets[0].set.interactions[glass,steel].restitution: "),
+        "{t}"
+    );
+    assert!(!ran);
+    // A misspelt measurement.
+    let file = bayes_file(&dir, "budget = 30", E);
+    let text_of = std::fs::read_to_string(&file)
+        .unwrap()
+        .replace("measurements.apex", "measurements.apx");
+    std::fs::write(&file, text_of).unwrap();
+    let (o, ran) = calibrate_in(&dir, &file);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(
+        t.contains("calibration.targets[0].response") && t.contains("did you mean 'apex'"),
+        "{t}"
+    );
+    assert!(!ran);
+}
+
+/// Issue 27: `particles` had no upper bound (1e12 aborted after the design runs), and the hint
+/// to seven parameters or `batch = 0` was "raise budget". Each is refused before any run with
+/// its own key and words; a missing `method = "bayesian"` and a seed beyond 2⁶³ − 1 were
+/// reported as "unknown field `batch`" and are now named.
+#[test]
+fn settings_out_of_range_are_named_with_their_own_hint() {
+    let dir = temp("settings");
+    let seven: String = (0..7)
+        .map(|i| {
+            format!(
+                "[[calibration.parameters]]\nname = \"p{i}\"\npath = \"interactions[glass,steel].sliding_friction{}\"\nrange = [0.1, 0.5]\n",
+                if i == 0 { String::new() } else { format!("_{i}") }
+            )
+        })
+        .collect();
+    let cases = [
+        ("budget = 30\nparticles = 1000000000000", E.to_string(), "calibration.particles", "10000"),
+        ("budget = 30\nbatch = 0", E.to_string(), "calibration.batch", "at least one"),
+        ("budget = 300", seven, "calibration.parameters", "at most 6"),
+    ];
+    for (extra, parameters, key, words) in &cases {
+        let file = bayes_file(&dir, extra, parameters);
+        let (o, ran) = calibrate_in(&dir, &file);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{key}: {t}");
+        assert!(t.contains(&format!("{key}: ")) && t.contains(words), "{key}: {t}");
+        assert!(!t.contains("raise budget"), "{key}: {t}");
+        assert!(!ran);
+    }
+    // No method: the Bayesian keys are named, and the missing method.
+    let file = bayes_file(&dir, "budget = 30\nbatch = 2", E);
+    let text_of = std::fs::read_to_string(&file)
+        .unwrap()
+        .replace("method = \"bayesian\"\n", "");
+    std::fs::write(&file, text_of).unwrap();
+    let (o, _) = calibrate_in(&dir, &file);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(t.contains("method = \"bayesian\""), "{t}");
+    assert!(!t.contains("unknown field `batch`"), "{t}");
+    // A seed of 2⁶⁴ − 1.
+    let file = bayes_file(&dir, "budget = 30\nbatch = 2\nseed = 18446744073709551615", E);
+    let (o, _) = calibrate_in(&dir, &file);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(t.contains("seed"), "{t}");
+    assert!(!t.contains("unknown field `batch`"), "{t}");
+}
+
+/// Issue 27: with `particles = 1e7` the sampler ran for more than ten minutes and ignored the
+/// first SIGTERM. At the cap (10 000 particles, seconds of sampling) a SIGTERM during the first
+/// round's sampling ends the calibration within a couple of seconds with the study's
+/// interrupted status (143), before any posterior is written; the runs made are kept, and the
+/// same command goes on from them without running them again.
+#[test]
+fn sigterm_during_sampling_stops_the_calibration_at_once() {
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+    let dir = temp("sigterm");
+    let roll = "[[calibration.parameters]]\nname = \"μ_roll\"\npath = \"interactions[glass,steel].rolling_friction\"\nrange = [0.01, 0.05]\n";
+    let file = bayes_file(
+        &dir,
+        "budget = 10\nfirst_design = 3\nbatch = 1\nconfirm_repeats = 1\nparticles = 10000",
+        &format!("{E}{roll}"),
+    );
+    let out = dir.join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_repose"))
+        .args(["calibrate", file.to_str().unwrap(), "--out"])
+        .arg(&out)
+        .args(["-q", "--jobs", "1"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // runs.csv is written once the design's runs are done, just before the first round's fits
+    // and sampling.
+    let started = Instant::now();
+    while !out.join("runs.csv").exists() {
+        assert!(child.try_wait().unwrap().is_none(), "ended before sampling");
+        assert!(started.elapsed() < Duration::from_secs(120), "no runs.csv");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let signalled = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if signalled.elapsed() > Duration::from_secs(3) {
+            let _ = child.kill();
+            panic!("still sampling 3 s after SIGTERM");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let o = child.wait_with_output().unwrap();
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(143), "{t}");
+    assert!(t.contains("interrupted (SIGTERM)"), "{t}");
+    assert!(!out.join("posterior.json").exists(), "the round ended: {t}");
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert_eq!(runs.lines().count(), 4, "{runs}");
+    // The same command goes on without running the design again (only its dry run here: the
+    // plan says the three runs are done).
+    let o = repose(&["calibrate", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--dry-run"]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+

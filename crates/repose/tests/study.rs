@@ -1101,3 +1101,188 @@ fn an_interrupted_run_resumes_from_its_checkpoint() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 27: study files that vary or calibrate something other than they say are refused
+/// before any run (exit 2, naming the key): two parameters that write one case key (the same
+/// pair of materials written in the other order), a parameter and `set` on one key, a
+/// calibration whose `path = []` writes nothing, a `range` of three numbers (read as its first
+/// two before), and a validation group that sets the calibrated key.
+#[test]
+fn study_files_that_vary_something_else_are_refused_before_any_run() {
+    let dir = temp("something-else");
+    let calibration = "[calibration]\npath = \"interactions[glass,steel].restitution\"\nrange = [0.4, 0.9]\npoints = 3\ntarget = { mean = 2e-5 }\n";
+    let cases: [(&str, String, &str, &[&str]); 5] = [
+        (
+            "sweep",
+            "[[study.parameters]]\npath = \"interactions[glass,steel].restitution\"\nvalues = [0.5, 0.9]\n[[study.parameters]]\npath = \"interactions[steel,glass].restitution\"\nvalues = [0.3]\n".into(),
+            "study.parameters[1].path",
+            &["write the same case key"],
+        ),
+        (
+            "sweep",
+            "set = { \"interactions[glass,steel].restitution\" = 0.5 }\n[[study.parameters]]\npath = \"interactions[glass,steel].restitution\"\nvalues = [0.5, 0.9]\n".into(),
+            "study.parameters[0].path",
+            &["study.set.interactions[glass,steel].restitution"],
+        ),
+        (
+            "calibrate",
+            calibration.replace("path = \"interactions[glass,steel].restitution\"", "path = []"),
+            "calibration.path",
+            &["no path"],
+        ),
+        (
+            "calibrate",
+            calibration.replace("[0.4, 0.9]", "[0.3, 0.5, 0.9]"),
+            "calibration.range",
+            &["3 number(s)", "[lower, upper]"],
+        ),
+        (
+            "calibrate",
+            format!(
+                "{calibration}[[validation]]\nname = \"v\"\nset = {{ \"interactions[steel,glass].restitution\" = 0.5 }}\n"
+            ),
+            "validation[0].set.interactions[steel,glass].restitution",
+            &["calibration.path"],
+        ),
+    ];
+    for (i, (command, body, key, fragments)) in cases.iter().enumerate() {
+        let study = study_file(&dir, body);
+        let out = dir.join(format!("out{i}"));
+        let o = study_command(command, &study, &out, &["-q"]);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{body}: {t}");
+        assert!(t.contains(&format!("{key}: ")), "{body}: no {key} in {t}");
+        for f in fragments.iter() {
+            assert!(t.contains(f), "{body}: no {f:?} in {t}");
+        }
+        assert!(!out.join("runs").exists(), "{body}: runs were made");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The ball case with a `[[measurements]]` named `top` (the ball's highest centre), in `dir`.
+fn measured_ball(dir: &Path) -> PathBuf {
+    let case = dir.join("measured.toml");
+    let text = std::fs::read_to_string(ball_case()).unwrap();
+    std::fs::write(
+        &case,
+        format!("{text}\n[[measurements]]\nname = \"top\"\nfield = \"z\"\nacross = \"max\"\n"),
+    )
+    .unwrap();
+    case
+}
+
+/// Issue 27: a `measurements.NAME` response with a typo was found only after every run (8
+/// sweep runs, 28 calibration runs); it is now refused before the first, naming the key and
+/// the measurement meant, in a sweep and in a calibration; the right name passes.
+#[test]
+fn a_misspelt_measurement_response_is_refused_before_any_run() {
+    let dir = temp("measurement-typo");
+    let case = measured_ball(&dir);
+    let write = |response: &str| {
+        let study = dir.join("m.toml");
+        std::fs::write(
+            &study,
+            format!(
+                "[study]\nname = \"m\"\nbase_case = '{}'\nresponse = \"{response}\"\n{SWEEP}\
+                 [calibration]\npath = \"interactions[glass,steel].restitution\"\n\
+                 range = [0.4, 0.9]\npoints = 3\ntarget = {{ mean = 0.01 }}\n",
+                case.display()
+            ),
+        )
+        .unwrap();
+        study
+    };
+    let study = write("measurements.tpo");
+    for command in ["sweep", "calibrate"] {
+        let out = dir.join(command);
+        let o = study_command(command, &study, &out, &["-q"]);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{command}: {t}");
+        assert!(
+            t.contains("study.response") && t.contains("did you mean 'top'"),
+            "{command}: {t}"
+        );
+        assert!(!out.join("runs").exists(), "{command}: runs were made");
+    }
+    let study = write("measurements.top");
+    let o = repose(&["sweep", study.to_str().unwrap(), "--dry-run"]);
+    assert!(o.status.success(), "{}", text(&o));
+    // A base case without measurements says so.
+    let plain = study_file(&dir, "").display().to_string();
+    let text_of = std::fs::read_to_string(&plain).unwrap();
+    std::fs::write(
+        &plain,
+        text_of.replace("\"kinetic_energy\"", "\"measurements.top\""),
+    )
+    .unwrap();
+    let o = repose(&["sweep", &plain, "--dry-run"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("no [[measurements]]"), "{}", text(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 27: `repose sweep /dev/zero` and `repose calibrate /dev/zero` read until memory ran
+/// out; a study file must be a regular file of at most 16 MiB. A FIFO (which would block the
+/// read) is refused the same way.
+#[test]
+fn a_study_file_that_is_a_device_or_a_pipe_is_refused_at_once() {
+    let dir = temp("dev-zero");
+    let fifo = dir.join("fifo.toml");
+    let made = Command::new("mkfifo").arg(&fifo).status();
+    let mut paths = vec![PathBuf::from("/dev/zero")];
+    if made.is_ok_and(|s| s.success()) {
+        paths.push(fifo);
+    }
+    for path in &paths {
+        for command in ["sweep", "calibrate"] {
+            let mut child = Command::new(env!("CARGO_BIN_EXE_repose"))
+                .args([command, path.to_str().unwrap(), "--dry-run"])
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap();
+            let started = Instant::now();
+            while child.try_wait().unwrap().is_none() {
+                if started.elapsed() > Duration::from_secs(20) {
+                    let _ = child.kill();
+                    panic!("repose {command} {} is still reading", path.display());
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            let o = child.wait_with_output().unwrap();
+            let t = text(&o);
+            assert_eq!(o.status.code(), Some(2), "{command} {}: {t}", path.display());
+            assert!(t.contains("not a regular file"), "{t}");
+        }
+    }
+    // A study file over the cap is refused without reading it whole.
+    let big = dir.join("big.toml");
+    let f = std::fs::File::create(&big).unwrap();
+    f.set_len(17 << 20).unwrap();
+    let o = repose(&["sweep", big.to_str().unwrap(), "--dry-run"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("16 MiB"), "{}", text(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 27: a parse error in a study file echoed its whole offending line (80–200 kB); it
+/// now names the line and column and shows a long value as an excerpt.
+#[test]
+fn a_parse_error_quotes_no_long_line() {
+    let dir = temp("long-line");
+    let long = "x".repeat(100_000);
+    for body in [
+        format!("repeats = \"{long}\"\n"),
+        format!("{long} = 1\n"),
+        format!("name2 = [1, 2, {long}]\n"),
+    ] {
+        let study = study_file(&dir, &body);
+        let o = repose(&["sweep", study.to_str().unwrap(), "--dry-run"]);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{}", &t[..t.len().min(500)]);
+        assert!(t.len() < 3000, "{} bytes: {}", t.len(), &t[..500]);
+        assert!(t.contains("tiny.toml:5:"), "{t}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -18,8 +18,19 @@ pub const CANDIDATES: usize = 40;
 /// `n` points in [0, 1]^`d`, a maximin Latin hypercube; the same `rng` state gives the same
 /// points.
 pub fn latin_hypercube(n: usize, d: usize, rng: &mut Pcg64) -> Vec<Vec<f64>> {
+    latin_hypercube_until(n, d, rng, &|| false).unwrap_or_default()
+}
+
+/// [`latin_hypercube`], asking `stop` as it compares the candidates (a comparison is n² / 2
+/// distances): `None` once it says yes.
+pub fn latin_hypercube_until(
+    n: usize,
+    d: usize,
+    rng: &mut Pcg64,
+    stop: &dyn Fn() -> bool,
+) -> Option<Vec<Vec<f64>>> {
     if n == 0 || d == 0 {
-        return vec![Vec::new(); n];
+        return Some(vec![Vec::new(); n]);
     }
     let mut best: Vec<Vec<f64>> = Vec::new();
     let mut best_distance = f64::NEG_INFINITY;
@@ -36,13 +47,13 @@ pub fn latin_hypercube(n: usize, d: usize, rng: &mut Pcg64) -> Vec<Vec<f64>> {
                 p[j] = (slices[i] as f64 + rng.random::<f64>()) / n as f64;
             }
         }
-        let distance = closest_pair(&points);
+        let distance = closest_pair_until(&points, stop)?;
         if distance > best_distance {
             best_distance = distance;
             best = points;
         }
     }
-    best
+    Some(best)
 }
 
 /// `n` more points in [0, 1]^`d` for a design that already has `existing`: greedily, of a
@@ -81,14 +92,23 @@ pub fn augment(
 
 /// The smallest squared distance between two of `points` (infinite for fewer than two).
 pub fn closest_pair(points: &[Vec<f64>]) -> f64 {
+    closest_pair_until(points, &|| false).unwrap_or(f64::INFINITY)
+}
+
+/// [`closest_pair`], asking `stop` before each point's row of distances: `None` once it says
+/// yes.
+fn closest_pair_until(points: &[Vec<f64>], stop: &dyn Fn() -> bool) -> Option<f64> {
     let mut min = f64::INFINITY;
     for (i, a) in points.iter().enumerate() {
+        if stop() {
+            return None;
+        }
         for b in &points[i + 1..] {
             let d: f64 = a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum();
             min = min.min(d);
         }
     }
-    min
+    Some(min)
 }
 
 #[cfg(test)]

@@ -33,6 +33,9 @@ pub mod plots;
 pub mod posterior;
 pub mod surrogate;
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use thiserror::Error;
@@ -50,6 +53,10 @@ pub enum BayesError {
     /// A surrogate could not be fitted.
     #[error("surrogate: {0}")]
     Surrogate(String),
+    /// The stop flag was raised (a signal) while the surrogates were fitted or the posterior
+    /// sampled; nothing of the round is kept, and the same evaluations give the same round again.
+    #[error("stopped while the surrogates were fitted or the posterior sampled")]
+    Stopped,
     /// A target has too few responses.
     #[error(
         "target '{target}': {responses} run(s) gave a response; at least 3 are needed for its surrogate"
@@ -133,6 +140,17 @@ pub struct Problem {
     /// Targets
     pub targets: Vec<Target>,
 }
+
+/// The most particles the sampler takes. Its first particles are a maximin Latin hypercube
+/// ([`design::latin_hypercube`]), which compares every pair of them, so its time grows as the
+/// square of their number: 10 000 take seconds a round, a million would take hours (and 10¹² more
+/// memory than a machine has). Beyond some thousands the posterior's summaries change by less
+/// than the surrogates' own uncertainty, so more buys nothing.
+pub const MAX_PARTICLES: usize = 10_000;
+/// The fewest particles the sampler takes.
+pub const MIN_PARTICLES: usize = 100;
+/// The most parameters calibrated at once.
+pub const MAX_PARAMETERS: usize = 6;
 
 /// How to calibrate.
 #[derive(Debug, Clone, PartialEq)]
@@ -273,6 +291,7 @@ pub struct Calibrator {
     previous: Option<Summary>,
     hyperparameters: Vec<Option<Hyperparameters>>,
     rounds: Vec<RoundRecord>,
+    stop: Option<Arc<AtomicUsize>>,
 }
 
 /// A standard normal deviate (Box–Muller).
@@ -287,9 +306,9 @@ impl Calibrator {
     pub fn new(problem: Problem, settings: Settings) -> Result<Calibrator, BayesError> {
         let d = problem.parameters.len();
         let k = problem.targets.len();
-        if d == 0 || d > 6 {
+        if d == 0 || d > MAX_PARAMETERS {
             return Err(BayesError::Invalid(format!(
-                "{d} parameters; between 1 and 6 can be calibrated"
+                "{d} parameters; between 1 and {MAX_PARAMETERS} can be calibrated"
             )));
         }
         if k == 0 {
@@ -316,10 +335,16 @@ impl Calibrator {
                 )));
             }
         }
-        if settings.batch == 0 || settings.particles < 100 {
+        if settings.batch == 0 {
             return Err(BayesError::Invalid(
-                "a batch of at least one point and at least 100 particles are needed".into(),
+                "a batch of 0 points: a round needs at least one".into(),
             ));
+        }
+        if !(MIN_PARTICLES..=MAX_PARTICLES).contains(&settings.particles) {
+            return Err(BayesError::Invalid(format!(
+                "{} particles; the sampler takes {MIN_PARTICLES} to {MAX_PARTICLES}",
+                settings.particles
+            )));
         }
         let first = settings.first_design.unwrap_or(3 * d + 2);
         let need = (first + settings.confirm_repeats) * k;
@@ -338,7 +363,21 @@ impl Calibrator {
             posterior: None,
             previous: None,
             rounds: Vec::new(),
+            stop: None,
         })
+    }
+
+    /// Makes the surrogate fits and the sampler end with [`BayesError::Stopped`] once `flag` is
+    /// not 0 (a signal's number, as a stop handler sets it).
+    pub fn set_stop(&mut self, flag: Arc<AtomicUsize>) {
+        self.stop = Some(flag);
+    }
+
+    /// Whether the stop flag is raised.
+    fn stopped(&self) -> bool {
+        self.stop
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::Relaxed) != 0)
     }
 
     /// The problem.
@@ -420,8 +459,23 @@ impl Calibrator {
             .collect()
     }
 
-    /// Fits the surrogates and samples the posterior on the evaluations so far.
+    /// Fits the surrogates and samples the posterior on the evaluations so far. Stopped
+    /// ([`Self::set_stop`]), it leaves the calibrator as it was before the call.
     pub fn update(&mut self) -> Result<&Posterior, BayesError> {
+        let (round, hyperparameters) = (self.round, self.hyperparameters.clone());
+        match self.update_round() {
+            Ok(()) => Ok(self.posterior.as_ref().expect("just set")),
+            Err(e) => {
+                if e == BayesError::Stopped {
+                    self.round = round;
+                    self.hyperparameters = hyperparameters;
+                }
+                Err(e)
+            }
+        }
+    }
+
+    fn update_round(&mut self) -> Result<(), BayesError> {
         self.round += 1;
         let k = self.problem.targets.len();
         let d = self.problem.parameters.len();
@@ -448,7 +502,9 @@ impl Calibrator {
                     responses: x.len(),
                 });
             }
-            let gp = GaussianProcess::fit(&x, &y, self.hyperparameters[t].as_ref())?;
+            let gp = GaussianProcess::fit_until(&x, &y, self.hyperparameters[t].as_ref(), &|| {
+                self.stopped()
+            })?;
             self.hyperparameters[t] = Some(gp.hyperparameters());
             surrogates.push(gp);
             feasibility.push(Feasibility::new(outcomes));
@@ -466,7 +522,10 @@ impl Calibrator {
             l
         };
         let mut rng = self.rng(self.round + 1000);
-        let unit_samples = posterior::sample(&loglik, d, self.settings.particles, &mut rng);
+        let stop = || self.stopped();
+        let unit_samples =
+            posterior::sample_until(&loglik, d, self.settings.particles, &mut rng, &stop)
+                .ok_or(BayesError::Stopped)?;
         let ranges: Vec<(f64, f64)> = self
             .problem
             .parameters
@@ -518,7 +577,7 @@ impl Calibrator {
             surrogates,
             feasibility,
         });
-        Ok(self.posterior.as_ref().expect("just set"))
+        Ok(())
     }
 
     /// Whether the posterior moved less than [`Settings::change`] since the previous update.

@@ -34,7 +34,7 @@
 use rand::RngExt;
 use rand_pcg::Pcg64;
 
-use super::design::latin_hypercube;
+use super::design::latin_hypercube_until;
 
 /// What the sampler needs: the log-likelihood at a point of [0, 1]^d.
 pub type LogLikelihood<'a> = dyn Fn(&[f64]) -> f64 + 'a;
@@ -50,8 +50,24 @@ pub fn sample(
     particles: usize,
     rng: &mut Pcg64,
 ) -> Vec<Vec<f64>> {
+    sample_until(loglik, d, particles, rng, &|| false).unwrap_or_default()
+}
+
+/// [`sample`], asking `stop` at every tempering step and Metropolis sweep (and while the first
+/// particles are spread): `None` once it says yes. The answer does not change the draws, so a
+/// sampler that is not stopped gives [`sample`]'s samples.
+pub fn sample_until(
+    loglik: &LogLikelihood<'_>,
+    d: usize,
+    particles: usize,
+    rng: &mut Pcg64,
+    stop: &dyn Fn() -> bool,
+) -> Option<Vec<Vec<f64>>> {
     let n = particles.max(10);
-    let mut x = latin_hypercube(n, d, rng);
+    let mut x = latin_hypercube_until(n, d, rng, stop)?;
+    if stop() {
+        return None;
+    }
     let mut ll: Vec<f64> = x.iter().map(|u| loglik(u)).collect();
     let mut beta = 0.0;
     let mut scale = 2.38 / (d as f64).sqrt();
@@ -99,6 +115,9 @@ pub fn sample(
         // Move: random-walk Metropolis with the particles' covariance.
         let chol = proposal(&x, d);
         for _ in 0..MOVES {
+            if stop() {
+                return None;
+            }
             let mut accepted = 0;
             for i in 0..n {
                 let z: Vec<f64> = (0..d).map(|_| super::standard_normal(rng)).collect();
@@ -127,7 +146,7 @@ pub fn sample(
             }
         }
     }
-    x
+    Some(x)
 }
 
 /// Systematic resampling: `n` indices drawn in proportion to `weights`.

@@ -97,6 +97,17 @@ impl GaussianProcess {
         y: &[f64],
         start: Option<&Hyperparameters>,
     ) -> Result<GaussianProcess, BayesError> {
+        Self::fit_until(points, y, start, &|| false)
+    }
+
+    /// [`Self::fit`], asking `stop` between the steps of the minimisation: once it says yes, the
+    /// fit ends with [`BayesError::Stopped`].
+    pub fn fit_until(
+        points: &[Vec<f64>],
+        y: &[f64],
+        start: Option<&Hyperparameters>,
+        stop: &dyn Fn() -> bool,
+    ) -> Result<GaussianProcess, BayesError> {
         let n = points.len();
         if n < 3 || y.len() != n {
             return Err(BayesError::Surrogate(format!(
@@ -153,7 +164,10 @@ impl GaussianProcess {
         }
         let mut best: Option<(Vec<f64>, f64)> = None;
         for s in &starts {
-            let (x, f) = nelder_mead(&objective, s, 0.7, 60 * (d + 1) + 80);
+            let (x, f) = nelder_mead(&objective, s, 0.7, 60 * (d + 1) + 80, stop);
+            if stop() {
+                return Err(BayesError::Stopped);
+            }
             if f.is_finite() && best.as_ref().is_none_or(|b| f < b.1) {
                 best = Some((x, f));
             }
@@ -385,7 +399,8 @@ pub(crate) fn backward_solve(l: &[f64], b: &mut [f64]) {
 }
 
 /// Nelder–Mead minimisation (Nelder & Mead 1965, *Comput. J.* 7, 308–313; the standard
-/// coefficients 1, 2, ½, ½) from `start` with initial steps `step`, at most `evaluations` calls.
+/// coefficients 1, 2, ½, ½) from `start` with initial steps `step`, at most `evaluations` calls,
+/// and none more once `stop` says so.
 /// Written here because the GP fit is its only user and argmin's version works on its own
 /// problem traits for what is some forty lines.
 pub(crate) fn nelder_mead(
@@ -393,6 +408,7 @@ pub(crate) fn nelder_mead(
     start: &[f64],
     step: f64,
     evaluations: usize,
+    stop: &dyn Fn() -> bool,
 ) -> (Vec<f64>, f64) {
     let d = start.len();
     let mut simplex: Vec<(Vec<f64>, f64)> = Vec::with_capacity(d + 1);
@@ -407,7 +423,7 @@ pub(crate) fn nelder_mead(
     let order = |s: &mut Vec<(Vec<f64>, f64)>| {
         s.sort_by(|a, b| a.1.partial_cmp(&b.1).unwrap_or(std::cmp::Ordering::Equal))
     };
-    while used < evaluations {
+    while used < evaluations && !stop() {
         order(&mut simplex);
         let spread = (simplex[d].1 - simplex[0].1).abs();
         if spread.is_finite() && spread < 1e-7 {
@@ -478,7 +494,7 @@ mod tests {
     #[test]
     fn nelder_mead_finds_the_rosenbrock_minimum() {
         let f = |x: &[f64]| (1.0 - x[0]).powi(2) + 100.0 * (x[1] - x[0] * x[0]).powi(2);
-        let (x, v) = nelder_mead(&f, &[-1.2, 1.0], 0.5, 2000);
+        let (x, v) = nelder_mead(&f, &[-1.2, 1.0], 0.5, 2000, &|| false);
         assert!(v < 1e-6 && (x[0] - 1.0).abs() < 1e-2, "{x:?} {v}");
     }
 

@@ -24,7 +24,7 @@ use repose_lab::bayes::{
 use repose_lab::calibration::{self as lab, Confirmation};
 use repose_lab::stats::Summary;
 
-use super::file::{Paths, Setting, StudyError, StudyErrors, flatten};
+use super::file::{Paths, Setting, StudyError, StudyErrors, Writer, flatten, overlapping};
 use super::patch::KeyPath;
 use super::plan::{BaseCase, Point, Run, cost_upper_bound, duration_words, runs_of};
 use super::report::{Html, csv_field, escape, sig, utc_now, write_text};
@@ -76,7 +76,7 @@ struct ParameterSpec {
     #[serde(default)]
     name: Option<String>,
     path: Paths,
-    range: [f64; 2],
+    range: Vec<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -172,17 +172,109 @@ pub struct BayesStudy {
     pub run_time: Option<f64>,
 }
 
-/// Whether the file at `path` is a Bayesian calibration (`[calibration] method = "bayesian"`).
+/// The keys of `[calibration]` that only the Bayesian form has.
+const BAYESIAN_KEYS: [&str; 8] = [
+    "budget",
+    "batch",
+    "first_design",
+    "particles",
+    "change",
+    "jobs",
+    "parameters",
+    "targets",
+];
+
+/// Which form a calibration file has, read leniently (no value is read, so a value this form
+/// would refuse does not hide the form).
+#[derive(Deserialize)]
+struct FormProbe {
+    #[serde(default)]
+    study: Option<serde::de::IgnoredAny>,
+    #[serde(default)]
+    calibration: Option<CalibrationProbe>,
+}
+
+#[derive(Deserialize)]
+struct CalibrationProbe {
+    #[serde(default)]
+    method: Option<serde::de::IgnoredAny>,
+    #[serde(default)]
+    budget: Option<serde::de::IgnoredAny>,
+    #[serde(default)]
+    batch: Option<serde::de::IgnoredAny>,
+    #[serde(default)]
+    first_design: Option<serde::de::IgnoredAny>,
+    #[serde(default)]
+    particles: Option<serde::de::IgnoredAny>,
+    #[serde(default)]
+    change: Option<serde::de::IgnoredAny>,
+    #[serde(default)]
+    jobs: Option<serde::de::IgnoredAny>,
+    #[serde(default)]
+    parameters: Option<serde::de::IgnoredAny>,
+    #[serde(default)]
+    targets: Option<serde::de::IgnoredAny>,
+}
+
+impl CalibrationProbe {
+    /// The Bayesian-only keys it has.
+    fn bayesian_keys(&self) -> Vec<&'static str> {
+        let present = [
+            self.budget.is_some(),
+            self.batch.is_some(),
+            self.first_design.is_some(),
+            self.particles.is_some(),
+            self.change.is_some(),
+            self.jobs.is_some(),
+            self.parameters.is_some(),
+            self.targets.is_some(),
+        ];
+        BAYESIAN_KEYS
+            .iter()
+            .zip(present)
+            .filter_map(|(k, p)| p.then_some(*k))
+            .collect()
+    }
+}
+
+/// Whether the file at `path` is a Bayesian calibration: its `[calibration]` has a `method`
+/// (which [`load`] checks is `"bayesian"`), or the file has no `[study]` and its
+/// `[calibration]` has keys only the Bayesian form has (and [`load`] says to add the method).
 pub fn is_bayesian(path: &Path) -> bool {
-    std::fs::read_to_string(path)
+    super::file::read_text(path)
         .ok()
-        .and_then(|t| toml::from_str::<toml::Table>(&t).ok())
-        .and_then(|t| {
-            t.get("calibration")
-                .and_then(|c| c.get("method"))
-                .and_then(|m| m.as_str().map(|s| s == "bayesian"))
+        .and_then(|t| toml::from_str::<FormProbe>(&t).ok())
+        .is_some_and(|probe| match &probe.calibration {
+            Some(c) => {
+                c.method.is_some() || (probe.study.is_none() && !c.bayesian_keys().is_empty())
+            }
+            None => false,
         })
-        .unwrap_or(false)
+}
+
+/// A `[calibration]` with the Bayesian keys and no `method`: refused, saying what to add.
+fn missing_method(label: &str, text: &str) -> Option<StudyError> {
+    let probe = toml::from_str::<FormProbe>(text).ok()?;
+    let c = probe.calibration?;
+    let keys = c.bayesian_keys();
+    (c.method.is_none() && !keys.is_empty()).then(|| {
+        StudyError::new(
+            label,
+            "calibration.method",
+            format!(
+                "missing: {} belong{} to a Bayesian calibration, which says method = \"bayesian\"",
+                keys.iter()
+                    .map(|k| format!("`{k}`"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                if keys.len() == 1 { "s" } else { "" }
+            ),
+        )
+        .with_hint(
+            "add method = \"bayesian\" to [calibration]; a one-parameter calibration has [study] \
+             and a [calibration] with path, range, points and target instead (docs/studies.md)",
+        )
+    })
 }
 
 fn settings_of(table: &toml::Table, label: &str, key: &str) -> Result<Vec<Setting>, StudyError> {
@@ -200,10 +292,12 @@ fn settings_of(table: &toml::Table, label: &str, key: &str) -> Result<Vec<Settin
 /// builds at the centre and at both corners of the ranges.
 pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| StudyError::new(&label, "", format!("cannot read the file: {e}")))?;
+    let text = super::file::read_text(path)?;
+    if let Some(e) = missing_method(&label, &text) {
+        return Err(e.into());
+    }
     let spec: FileSpec = toml::from_str(&text).map_err(|e| {
-        StudyError::new(&label, "", e.to_string().trim_end().to_string()).with_hint(
+        super::file::toml_error(&label, &text, &e).with_hint(
             "a Bayesian calibration file has only [calibration] with method = \"bayesian\", budget, [[calibration.parameters]] and [[calibration.targets]] (docs/studies.md)",
         )
     })?;
@@ -228,6 +322,81 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
     }
     if c.jobs == Some(0) {
         err("calibration.jobs".into(), "must be at least 1".into(), None);
+    }
+    if c.batch == Some(0) {
+        err(
+            "calibration.batch".into(),
+            "0 points per round: a round needs at least one".into(),
+            Some("leave batch out (it follows jobs, at least 4), or give batch = 4"),
+        );
+    }
+    if !(bayes::MIN_PARTICLES..=bayes::MAX_PARTICLES).contains(&c.particles) {
+        err(
+            "calibration.particles".into(),
+            format!(
+                "{} particles; the sampler takes {} to {}",
+                c.particles,
+                bayes::MIN_PARTICLES,
+                bayes::MAX_PARTICLES
+            ),
+            Some(
+                "leave particles out (1000); the sampler's time grows as the square of their \
+                 number (docs/studies.md)",
+            ),
+        );
+    }
+    // Run r of point p of target k has seed `seed + 1000000·k + 1000·p + r` (p below the
+    // budget, r below 1000), a case file's integer.
+    let largest_seed = (TARGET_SEED_STRIDE as u128) * (c.targets.len().max(1) as u128 - 1)
+        + 1000 * (c.budget as u128)
+        + super::file::MAX_REPEATS as u128;
+    if u128::from(c.seed) + largest_seed > i64::MAX as u128 {
+        err(
+            "calibration.seed".into(),
+            format!(
+                "{} is too large: the runs' seeds (seed + 1000000·target + 1000·point + repeat, \
+                 up to seed + {largest_seed} here) must be at most 2^63 − 1 = {}, a case file's \
+                 largest integer",
+                c.seed,
+                i64::MAX
+            ),
+            Some("a seed of a few digits, such as seed = 1"),
+        );
+    }
+    if c.confirm_repeats > super::file::MAX_REPEATS {
+        err(
+            "calibration.confirm_repeats".into(),
+            format!(
+                "{} runs; at most {} (each point's runs have seeds 1000 apart)",
+                c.confirm_repeats,
+                super::file::MAX_REPEATS
+            ),
+            None,
+        );
+    }
+    if c.first_design.is_some_and(|f| f < 3) {
+        err(
+            "calibration.first_design".into(),
+            format!(
+                "{} points; the surrogates need at least 3",
+                c.first_design.unwrap_or(0)
+            ),
+            Some("leave first_design out (3 × parameters + 2)"),
+        );
+    }
+    if c.parameters.len() > bayes::MAX_PARAMETERS {
+        err(
+            "calibration.parameters".into(),
+            format!(
+                "{} parameters; at most {} can be calibrated at once",
+                c.parameters.len(),
+                bayes::MAX_PARAMETERS
+            ),
+            Some(
+                "keep the parameters the targets are most sensitive to (a sweep shows which) and \
+                 fix the others with calibration.set",
+            ),
+        );
     }
     if !(c.change > 0.0 && c.change < 1.0) {
         err(
@@ -275,6 +444,12 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
         let key = format!("calibration.parameters[{i}]");
         let list = p.path.list();
         let mut paths = Vec::new();
+        if list.is_empty() {
+            errors.push(
+                StudyError::new(&label, format!("{key}.path"), "no path")
+                    .with_hint("path = \"a.b\", or several: path = [\"a.b\", \"c.d\"]"),
+            );
+        }
         for t in &list {
             match KeyPath::parse(t) {
                 Ok(k) => paths.push(k),
@@ -295,8 +470,24 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
                 .with_hint("give each parameter its own name"),
             );
         }
-        let [lo, hi] = p.range;
-        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        let (lo, hi) = match p.range.as_slice() {
+            [lo, hi] => (*lo, *hi),
+            other => {
+                errors.push(
+                    StudyError::new(
+                        &label,
+                        format!("{key}.range"),
+                        format!(
+                            "{} number(s); a range is two numbers, [lower, upper]",
+                            other.len()
+                        ),
+                    )
+                    .with_hint("range = [0.3, 0.9]"),
+                );
+                (0.0, 1.0)
+            }
+        };
+        if p.range.len() == 2 && !(lo.is_finite() && hi.is_finite() && lo < hi) {
             errors.push(
                 StudyError::new(
                     &label,
@@ -311,6 +502,26 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
             paths,
             range: (lo, hi),
         });
+    }
+    // Two entries that write one case key: one value would be dropped unseen, and the
+    // calibration would identify something other than it says.
+    let mut writers: Vec<Writer<'_>> = set
+        .iter()
+        .map(|(p, _)| (format!("calibration.set.{p}"), p))
+        .collect();
+    for (i, p) in parameters.iter().enumerate() {
+        writers.extend(
+            p.paths
+                .iter()
+                .map(|k| (format!("calibration.parameters[{i}].path"), k)),
+        );
+    }
+    let overlap = |key: String, message: String| {
+        StudyError::new(&label, key, message)
+            .with_hint("let each case key be set by one entry of the file")
+    };
+    for (key, message) in overlapping(&writers, &[]) {
+        errors.push(overlap(key, message));
     }
     let dir = path.parent().unwrap_or_else(|| Path::new("."));
     let mut targets = Vec::new();
@@ -366,6 +577,16 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
                 Vec::new()
             }
         };
+        let own: Vec<Writer<'_>> = target_set
+            .iter()
+            .map(|(p, _)| (format!("{key}.set.{p}"), p))
+            .collect();
+        for (k, message) in overlapping(&own, &[])
+            .into_iter()
+            .chain(overlapping(&own, &writers))
+        {
+            errors.push(overlap(k, message));
+        }
         let base = match BaseCase::load(&dir.join(&t.base_case), &label) {
             // A typo in `response` is found before any run, as in a sweep.
             Ok(b) => {
@@ -430,8 +651,9 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
         run_time,
     };
     // The method's own checks (budget, sizes), with the file's key.
+    // The budget against the first design and the confirmation (the other checks are above).
     if let Err(e) = Calibrator::new(study.problem(), study.settings.clone()) {
-        return Err(StudyError::new(&label, "calibration", e.to_string())
+        return Err(StudyError::new(&label, "calibration.budget", e.to_string())
             .with_hint("raise budget, or lower first_design or confirm_repeats")
             .into());
     }
@@ -628,6 +850,26 @@ fn run_points(
     Ok(responses)
 }
 
+/// The study's interrupted end when a signal stopped the surrogate fits or the sampler, after
+/// `finished` runs: every run is in its folder, so the same command goes on from there (and
+/// proposes the same points).
+fn stopped(opts: &StudyOptions, finished: usize) -> StudyFailure {
+    let signal = opts
+        .interrupt
+        .as_ref()
+        .map_or(0, |f| f.load(std::sync::atomic::Ordering::Relaxed));
+    StudyFailure::Other(
+        super::runner::Interrupted {
+            signal: i32::try_from(signal).unwrap_or(15),
+            in_flight: 0,
+            on_cluster: 0,
+            finished,
+            of: finished,
+        }
+        .into(),
+    )
+}
+
 /// Runs the calibration: the first design, rounds until the budget or the posterior stops
 /// changing, the confirmation at the posterior mean, then the outputs.
 pub fn calibrate(study: &BayesStudy, opts: &StudyOptions) -> Result<BayesOutcome, StudyFailure> {
@@ -641,6 +883,10 @@ pub fn calibrate(study: &BayesStudy, opts: &StudyOptions) -> Result<BayesOutcome
     let mut calibrator = Calibrator::new(study.problem(), study.settings.clone()).map_err(|e| {
         StudyFailure::BadInput(StudyError::new(&study.label, "calibration", e.to_string()).into())
     })?;
+    // SIGINT/SIGTERM end the surrogate fits and the sampler too, not only the runs.
+    if let Some(flag) = &opts.interrupt {
+        calibrator.set_stop(std::sync::Arc::clone(flag));
+    }
     let mut runs: Vec<BayesRun> = Vec::new();
     let mut points = calibrator.first_design();
     let mut round = 0;
@@ -668,9 +914,10 @@ pub fn calibrate(study: &BayesStudy, opts: &StudyOptions) -> Result<BayesOutcome
                 .collect(),
         );
         write_text(&out.join("runs.csv"), &runs_csv(study, &runs))?;
-        let decision = calibrator
-            .decide()
-            .map_err(|e| anyhow::anyhow!("{}: the calibration cannot go on: {e}", study.label))?;
+        let decision = calibrator.decide().map_err(|e| match e {
+            bayes::BayesError::Stopped => stopped(opts, runs.len()),
+            e => anyhow::anyhow!("{}: the calibration cannot go on: {e}", study.label).into(),
+        })?;
         if let Some(p) = calibrator.posterior() {
             write_posterior_json(
                 study,

@@ -45,20 +45,36 @@ impl StudyError {
 }
 
 impl fmt::Display for StudyError {
-    /// `file: key: message; hint: hint`.
+    /// `file: key: message; hint: hint`, each part shortened as a case file's problems are
+    /// ([`repose_case::errors::shorten`]): a long value quoted in it is shown as an excerpt.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        use repose_case::errors::shorten;
         if !self.file.is_empty() {
-            write!(f, "{}: ", self.file)?;
+            write!(f, "{}: ", shorten(&self.file))?;
         }
         if !self.key.is_empty() {
-            write!(f, "{}: ", self.key)?;
+            write!(f, "{}: ", shorten(&self.key))?;
         }
-        f.write_str(&self.message)?;
+        f.write_str(&shorten(&self.message))?;
         if let Some(h) = &self.hint {
-            write!(f, "; hint: {h}")?;
+            write!(f, "; hint: {}", shorten(h))?;
         }
         Ok(())
     }
+}
+
+/// A TOML error of the study file `label` (text `text`) as a problem at its line and column
+/// (`file:line:column`), in the parser's words without the source line it would quote (a
+/// line of the file can be 100 kB long).
+pub fn toml_error(label: &str, text: &str, e: &toml::de::Error) -> StudyError {
+    let file = match e.span() {
+        Some(span) => format!(
+            "{label}:{}",
+            repose_case::Location::of_offset(text, span.start)
+        ),
+        None => label.to_string(),
+    };
+    StudyError::new(&file, "", e.message().trim().to_string())
 }
 
 /// Every problem found in a study; never empty when returned as an error. The binary exits with
@@ -255,8 +271,8 @@ pub struct CalibrationSpec {
     /// Its short name.
     #[serde(default)]
     pub name: Option<String>,
-    /// The design range [a, b], in SI.
-    pub range: [f64; 2],
+    /// The design range [a, b], in SI (two numbers: checked, not cut to two).
+    pub range: Vec<f64>,
     /// Evenly spaced design points, ends included.
     pub points: usize,
     /// Runs per design point (default: the study's repeats).
@@ -433,6 +449,9 @@ pub struct Study {
     pub text: String,
     /// Where the runs run (`scheduler` and `[slurm]`).
     pub scheduler: super::slurm::Scheduler,
+    /// The `[slurm]` options, whatever `scheduler` says: `--scheduler slurm` on the command
+    /// line starts from them.
+    pub slurm: super::slurm::SlurmOptions,
 }
 
 /// A time limit as Slurm's `--time` takes it: minutes (an integer), a time with a unit
@@ -477,15 +496,35 @@ pub fn slurm_memory_ok(m: &str) -> bool {
     !digits.is_empty() && m.len() - digits.len() <= 1 && digits.chars().all(|c| c.is_ascii_digit())
 }
 
-/// The scheduler a study file asks for, checked.
+/// The scheduler a study file asks for, and its `[slurm]` options (also those of
+/// `--scheduler slurm` on the command line, which overrides only the options it gives), checked.
 fn scheduler_of(
     name: Option<&str>,
     spec: Option<&SlurmSpec>,
     err: &mut ErrFn<'_>,
-) -> super::slurm::Scheduler {
-    use super::slurm::{Scheduler, SlurmOptions};
+) -> (super::slurm::Scheduler, super::slurm::SlurmOptions) {
+    use super::slurm::{Scheduler, SlurmOptions, control_words};
     let mut o = SlurmOptions::default();
     if let Some(sp) = spec {
+        // Each value goes into a job script's line: a line break in one would start a command.
+        let texts = [("slurm.partition", &sp.partition), ("slurm.memory", &sp.memory)];
+        for (key, value) in texts {
+            if let Some(words) = value.as_deref().and_then(control_words) {
+                err(
+                    key.into(),
+                    words,
+                    Some("one line of printable text, as sbatch takes the option"),
+                );
+            }
+        }
+        if let Some(words) = sp
+            .time_limit
+            .as_ref()
+            .and_then(|t| t.as_str())
+            .and_then(control_words)
+        {
+            err("slurm.time_limit".into(), words, None);
+        }
         o.partition = sp.partition.clone();
         if let Some(t) = &sp.time_limit {
             match slurm_time(t) {
@@ -518,13 +557,14 @@ fn scheduler_of(
             o.memory = Some(m.trim().to_string());
         }
         for (i, a) in sp.sbatch_args.iter().enumerate() {
-            if !a.starts_with('-') || a.contains('\n') {
+            let hint = "one option per entry: sbatch_args = [\"--account=lab\", \"--qos=short\"]";
+            if let Some(words) = control_words(a) {
+                err(format!("slurm.sbatch_args[{i}]"), words, Some(hint));
+            } else if !a.starts_with('-') {
                 err(
                     format!("slurm.sbatch_args[{i}]"),
                     format!("'{a}' is not an sbatch option"),
-                    Some(
-                        "one option per entry: sbatch_args = [\"--account=lab\", \"--qos=short\"]",
-                    ),
+                    Some(hint),
                 );
             }
         }
@@ -548,9 +588,9 @@ fn scheduler_of(
             o.retries = r;
         }
     }
-    match name {
+    let scheduler = match name {
         None | Some("local") => Scheduler::Local,
-        Some("slurm") => Scheduler::Slurm(o),
+        Some("slurm") => Scheduler::Slurm(o.clone()),
         Some(other) => {
             err(
                 "study.scheduler".into(),
@@ -559,7 +599,8 @@ fn scheduler_of(
             );
             Scheduler::Local
         }
-    }
+    };
+    (scheduler, o)
 }
 
 /// Flattens a table of settings into (dotted path, value): a non-empty table is descended into,
@@ -584,11 +625,41 @@ pub fn flatten(table: &toml::Table) -> Vec<(String, toml::Value)> {
     out
 }
 
+/// Largest study file read [bytes]: a case file's cap. A study file is a few kB of TOML.
+pub const MAX_STUDY_FILE_BYTES: u64 = repose_case::files::MAX_CASE_FILE_BYTES;
+
+/// The text of the study file at `path`: a regular file (a FIFO would block the read, a device
+/// such as `/dev/zero` never end it) of at most [`MAX_STUDY_FILE_BYTES`], in UTF-8.
+pub fn read_text(path: &Path) -> Result<String, StudyError> {
+    use repose_case::files::read_capped;
+    let label = path.display().to_string();
+    let refuse = |message: String| {
+        StudyError::new(&label, "", message)
+            .with_hint("a study file is a few kB of TOML text in a regular file")
+    };
+    let meta = std::fs::metadata(path)
+        .map_err(|e| refuse(format!("cannot read the study file: {e}")))?;
+    if !meta.is_file() {
+        let kind = if meta.is_dir() {
+            "a folder"
+        } else {
+            "not a regular file (a pipe, a device or a socket)"
+        };
+        return Err(refuse(format!("cannot read the study file: it is {kind}")));
+    }
+    let bytes = read_capped(path, MAX_STUDY_FILE_BYTES, "a study file")
+        .map_err(|e| refuse(format!("cannot read the study file: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| {
+        refuse(format!(
+            "the study file is not UTF-8 text (byte {} is not)",
+            e.utf8_error().valid_up_to()
+        ))
+    })
+}
+
 /// Reads and checks the study file at `path`.
 pub fn load(path: &Path) -> Result<Study, StudyErrors> {
-    let label = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| StudyError::new(&label, "", format!("cannot read the study file: {e}")))?;
+    let text = read_text(path)?;
     parse(&text, path)
 }
 
@@ -596,7 +667,7 @@ pub fn load(path: &Path) -> Result<Study, StudyErrors> {
 pub fn parse(text: &str, path: &Path) -> Result<Study, StudyErrors> {
     let label = path.display().to_string();
     let spec: StudyFileSpec = toml::from_str(text).map_err(|e| {
-        StudyError::new(&label, "", e.to_string().trim_end().to_string()).with_hint(
+        toml_error(&label, text, &e).with_hint(
             "the keys of a study file are listed in docs/studies.md; [study] needs name and base_case",
         )
     })?;
@@ -695,8 +766,9 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyErrors> {
     }
     let calibration = spec.calibration.as_ref().map(|c| {
         let paths = parse_paths("calibration.path", &c.path, &mut err);
-        let [a, b] = c.range;
-        if !(a.is_finite() && b.is_finite() && a < b) {
+        let range = range_of("calibration.range", &c.range, &mut err);
+        let (a, b) = range.unwrap_or((0.0, 1.0));
+        if range.is_some() && !(a.is_finite() && b.is_finite() && a < b) {
             err(
                 "calibration.range".into(),
                 format!("[{a}, {b}] must be finite with a < b"),
@@ -764,7 +836,34 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyErrors> {
             Some("seeds are seed + 1000·point + repeat and must fit a case file's integer"),
         );
     }
-    let scheduler = scheduler_of(s.scheduler.as_deref(), spec.slurm.as_ref(), &mut err);
+    // Two entries that write one case key: one value would be dropped unseen.
+    let set_writers = |g: &Grid, key: &str| -> Vec<(String, KeyPath)> {
+        g.set
+            .iter()
+            .map(|(p, _)| (format!("{key}.set.{p}"), p.clone()))
+            .collect()
+    };
+    let study_set = set_writers(&sweep, "study");
+    if let Some(c) = &calibration {
+        let calibrated: Vec<Writer<'_>> = c
+            .paths
+            .iter()
+            .map(|p| ("calibration.path".to_string(), p))
+            .collect();
+        let set: Vec<Writer<'_>> = study_set.iter().map(|(k, p)| (k.clone(), p)).collect();
+        report_overlaps(&calibrated, &[], &mut err);
+        report_overlaps(&calibrated, &set, &mut err);
+        let mut outer = set;
+        outer.extend(calibrated);
+        for (i, g) in validation.iter().enumerate() {
+            let key = format!("validation[{i}]");
+            let own = set_writers(g, &key);
+            let mut inner: Vec<Writer<'_>> = own.iter().map(|(k, p)| (k.clone(), p)).collect();
+            inner.extend(grid_writers(g, &key));
+            report_overlaps(&inner, &outer, &mut err);
+        }
+    }
+    let (scheduler, slurm) = scheduler_of(s.scheduler.as_deref(), spec.slurm.as_ref(), &mut err);
     if !errors.is_empty() {
         return Err(StudyErrors { errors });
     }
@@ -792,6 +891,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyErrors> {
         validation,
         text: text.to_string(),
         scheduler,
+        slurm,
     })
 }
 
@@ -830,6 +930,92 @@ pub fn sweep_points(g: &Grid) -> usize {
 }
 
 type ErrFn<'a> = dyn FnMut(String, String, Option<&str>) + 'a;
+
+/// A range `[lower, upper]` as written at `key`: exactly two numbers (a third would otherwise be
+/// dropped unseen). Whether they make an interval is the caller's check.
+pub(super) fn range_of(key: &str, range: &[f64], err: &mut ErrFn<'_>) -> Option<(f64, f64)> {
+    match range {
+        [a, b] => Some((*a, *b)),
+        other => {
+            err(
+                key.into(),
+                format!(
+                    "{} number(s); a range is two numbers, [lower, upper]",
+                    other.len()
+                ),
+                Some("range = [0.3, 0.9]"),
+            );
+            None
+        }
+    }
+}
+
+/// A case key written by a study: where in the study file (`study.parameters[1].path`) and
+/// the key path.
+pub(super) type Writer<'a> = (String, &'a KeyPath);
+
+/// Each pair of `writers` (with `others`: each pair of one of `writers` and one of `others`)
+/// that write the same place of the case, as (study key, message): a run would take one of
+/// the two values and drop the other unseen, so that the study varies or calibrates something
+/// other than it says.
+pub(super) fn overlapping(writers: &[Writer<'_>], others: &[Writer<'_>]) -> Vec<(String, String)> {
+    let mut pairs = Vec::new();
+    if others.is_empty() {
+        for (i, a) in writers.iter().enumerate() {
+            for b in &writers[i + 1..] {
+                pairs.push((a, b));
+            }
+        }
+    } else {
+        for a in others {
+            for b in writers {
+                pairs.push((a, b));
+            }
+        }
+    }
+    pairs
+        .into_iter()
+        .filter(|(a, b)| a.1.overlaps(b.1))
+        .map(|((ka, pa), (kb, pb))| {
+            let what = if pa.text() == pb.text() {
+                format!("'{pa}'")
+            } else {
+                format!("'{pa}' and '{pb}'")
+            };
+            (
+                kb.clone(),
+                format!(
+                    "{what} of {ka} and {kb} write the same case key: a run would take one \
+                     value and drop the other"
+                ),
+            )
+        })
+        .collect()
+}
+
+/// The parameters' key paths of grid `g` at `key`, as writers.
+fn grid_writers<'a>(g: &'a Grid, key: &str) -> Vec<Writer<'a>> {
+    g.parameters
+        .iter()
+        .enumerate()
+        .flat_map(|(i, p)| {
+            p.paths
+                .iter()
+                .map(move |k| (format!("{key}.parameters[{i}].path"), k))
+        })
+        .collect()
+}
+
+/// [`overlapping`] reported through `err`, with the hint.
+fn report_overlaps(writers: &[Writer<'_>], others: &[Writer<'_>], err: &mut ErrFn<'_>) {
+    for (key, message) in overlapping(writers, others) {
+        err(
+            key,
+            message,
+            Some("let each case key be set by one entry of the study file"),
+        );
+    }
+}
 
 fn parse_paths(key: &str, paths: &Paths, err: &mut ErrFn<'_>) -> Vec<KeyPath> {
     let list = paths.list();
@@ -923,6 +1109,15 @@ fn grid(
             values: p.values.clone(),
         });
     }
+    let grid_set: Vec<(String, KeyPath)> = set
+        .iter()
+        .map(|(p, _)| (format!("{key}.set.{p}"), p.clone()))
+        .collect();
+    let mut writers: Vec<Writer<'_>> = grid_set.iter().map(|(k, p)| (k.clone(), p)).collect();
+    for (i, p) in params.iter().enumerate() {
+        writers.extend(p.paths.iter().map(|k| (format!("{key}.parameters[{i}].path"), k)));
+    }
+    report_overlaps(&writers, &[], err);
     let mut exps = Vec::new();
     for (i, e) in experiment.iter().enumerate() {
         let ekey = format!("{key}.experiment[{i}]");
@@ -1147,6 +1342,10 @@ n = 6
         assert_eq!(o.time_limit.as_deref(), Some("0-01:30:00"));
         assert_eq!((o.cpus_per_run, o.max_running, o.retries), (2, Some(4), 1));
         assert_eq!(o.memory.as_deref(), Some("2G"));
+        // Without scheduler = "slurm" the options are kept for --scheduler slurm.
+        let local = parse_text(&text.replace("scheduler = \"slurm\"\n", "")).unwrap();
+        assert_eq!(local.scheduler, Scheduler::Local);
+        assert_eq!(&local.slurm, o);
         let bad = text
             .replace("\"90 min\"", "\"soon\"")
             .replace("\"2G\"", "\"2 GB\"")

@@ -306,7 +306,7 @@ pub fn dry_run(study: &Study, opts: &StudyOptions, mode: Mode) -> Result<String,
     if let slurm::Scheduler::Slurm(s) = &scheduler {
         let _ = writeln!(
             out,
-            "scheduler: Slurm, one job array per batch, {} CPU(s) per run{}{}{}{}, {} retr{} per failed task",
+            "scheduler: Slurm, one job array per batch, {} CPU(s) per run{}{}{}{}{}, {} retr{} per failed task",
             s.cpus_per_run,
             s.partition
                 .as_ref()
@@ -319,6 +319,11 @@ pub fn dry_run(study: &Study, opts: &StudyOptions, mode: Mode) -> Result<String,
                 .map_or(String::new(), |m| format!(", memory {m}")),
             s.max_running
                 .map_or(String::new(), |m| format!(", at most {m} running at once")),
+            if s.sbatch_args.is_empty() {
+                String::new()
+            } else {
+                format!(", sbatch arguments {}", s.sbatch_args.join(" "))
+            },
             s.retries,
             if s.retries == 1 { "y" } else { "ies" }
         );

@@ -122,6 +122,38 @@ impl KeyPath {
         self.segments.last().map_or("", |s| s.key.as_str())
     }
 
+    /// Whether this path and `other` write the same place of a case: the same key (pairs of
+    /// materials in either order), or one a table or an array the other writes into
+    /// (`experiment.funnel_repose` and `experiment.funnel_repose.drop_height`; `particles` and
+    /// `particles[0].velocity`).
+    pub fn overlaps(&self, other: &KeyPath) -> bool {
+        let n = self.segments.len().min(other.segments.len());
+        for (i, (a, b)) in self.segments.iter().zip(&other.segments).enumerate() {
+            if a.key != b.key {
+                return false;
+            }
+            // The shorter path's last key without a selector is written whole.
+            let whole = i + 1 == n
+                && ((self.segments.len() == n && a.selector.is_none())
+                    || (other.segments.len() == n && b.selector.is_none()));
+            if whole {
+                return true;
+            }
+            let same = match (&a.selector, &b.selector) {
+                (None, None) => true,
+                (Some(Selector::Index(x)), Some(Selector::Index(y))) => x == y,
+                (Some(Selector::Pair(a1, a2)), Some(Selector::Pair(b1, b2))) => {
+                    (a1 == b1 && a2 == b2) || (a1 == b2 && a2 == b1)
+                }
+                _ => false,
+            };
+            if !same {
+                return false;
+            }
+        }
+        true
+    }
+
     /// Sets `value` at this path in `table`.
     pub fn set(&self, table: &mut toml::Table, value: toml::Value) -> Result<(), String> {
         let mut current = table;
@@ -227,6 +259,30 @@ fn find(array: &[toml::Value], selector: &Selector) -> Result<usize, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn paths_that_write_one_place_overlap() {
+        let p = |t: &str| KeyPath::parse(t).unwrap();
+        let overlap = |a: &str, b: &str| p(a).overlaps(&p(b)) && p(b).overlaps(&p(a));
+        assert!(overlap("a.b", "a.b"));
+        assert!(overlap(
+            "interactions[x,y].restitution",
+            "interactions[y,x].restitution"
+        ));
+        assert!(overlap("experiment.funnel", "experiment.funnel.drop_height"));
+        assert!(overlap("particles", "particles[0].velocity"));
+        assert!(overlap("particles[0]", "particles[0].velocity"));
+        assert!(!overlap("particles[0].velocity", "particles[1].velocity"));
+        assert!(!overlap(
+            "interactions[x,y].restitution",
+            "interactions[x,x].restitution"
+        ));
+        assert!(!overlap(
+            "interactions[x,y].restitution",
+            "interactions[x,y].sliding_friction"
+        ));
+        assert!(!overlap("a.b", "a.c"));
+    }
 
     const CASE: &str = r#"
 [simulation]

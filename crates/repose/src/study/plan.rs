@@ -188,7 +188,13 @@ impl BaseCase {
                 })
                 .collect(),
         })?;
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let bytes = repose_case::files::read_capped(
+            path,
+            repose_case::files::MAX_CASE_FILE_BYTES,
+            "a case file",
+        )
+        .map_err(|e| StudyError::new(study_label, "study.base_case", format!("{label}: {e}")))?;
+        let text = String::from_utf8(bytes).map_err(|e| {
             StudyError::new(study_label, "study.base_case", format!("{label}: {e}"))
         })?;
         let table: toml::Table = toml::from_str(&text).map_err(|e| {

@@ -1,9 +1,9 @@
 //! Checking a study's `response` key path before anything runs: the path must lead to a number
 //! that a run of the base case writes into `summary.json` (`crate::summary::Summary`; the
 //! experiment's part and its top-level responses as its file in `repose_lab::experiment`
-//! outlines them, `LabTest::outline`). A typo is then found at once, not after every run has
-//! been made. The test `tests/study.rs::every_number_of_a_real_summary_is_a_known_response`
-//! runs the ball case and every experiment's example case and checks that every number they
+//! outlines them, `LabTest::outline`; the case's own `[[measurements]]` by name). A typo is
+//! then found at once, not after every run has been made. The test
+//! `tests/study.rs::every_number_of_a_real_summary_is_a_known_response` runs the ball case and every experiment's example case and checks that every number they
 //! write is accepted here, so a key added to the summary and not to its outline fails a test.
 
 use repose_lab::experiment::outline::{ANY_NUMBER, EACH, any_number, each, number, text};
@@ -43,7 +43,13 @@ fn outline(case: &repose_case::Case) -> Value {
         "angle_of_repose_deg": n,
         "experiment": Value::Null,
         // User-defined measurements (`[[measurements]]`), by name.
-        "measurements": any_number(),
+        "measurements": Value::Object(
+            case.resolved
+                .measurements
+                .iter()
+                .map(|m| (m.name.clone(), n.clone()))
+                .collect(),
+        ),
         // A resumed or interrupted run's record.
         "interrupted_by": text(),
         "resumed_at": each(number()),
@@ -83,6 +89,12 @@ pub fn check_response(path: &str, case: &repose_case::Case) -> Result<(), String
                     Some(child) => child,
                     None if at.is_empty() && !experiments_writing(key).is_empty() => {
                         return Err(written_elsewhere(key, case));
+                    }
+                    None if at == "measurements" && m.is_empty() => {
+                        return Err(format!(
+                            "summary.json has no 'measurements.{key}': the base case has no \
+                             [[measurements]]"
+                        ));
                     }
                     None => {
                         let keys: Vec<&str> = m.keys().map(String::as_str).collect();

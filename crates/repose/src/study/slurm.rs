@@ -233,6 +233,42 @@ fn write_submissions(state: &Path, subs: &[Submission]) -> Result<()> {
         .with_context(|| format!("writing {}", state.join("jobs.json").display()))
 }
 
+/// The first control character of `value` (a line break, a carriage return, a tab, any other
+/// character below U+0020, or DEL), if it has one. A job script is read line by line, by bash and
+/// by sbatch for its `#SBATCH` lines: such a character in a value would end the line it is on
+/// and start one of its own, so no value that holds one is written into a script.
+pub fn control_character(value: &str) -> Option<char> {
+    value.chars().find(|&c| c < ' ' || c == '\u{7f}')
+}
+
+/// `value` refused for a job script when it holds a control character: what is wrong, naming
+/// the character, with the value escaped (and cut when long).
+pub fn control_words(value: &str) -> Option<String> {
+    let c = control_character(value)?;
+    let name = match c {
+        '\n' => "a line break (\\n)".to_string(),
+        '\r' => "a carriage return (\\r)".to_string(),
+        '\t' => "a tab (\\t)".to_string(),
+        other => format!("the control character U+{:04X}", u32::from(other)),
+    };
+    let shown = repose_case::errors::excerpt(&value.escape_debug().to_string());
+    Some(format!(
+        "\"{shown}\" holds {name}; a value that goes into a Slurm job script must be one line of \
+         printable text"
+    ))
+}
+
+/// [`control_words`] as a study's error at `key` of file `label`.
+pub fn check_script_value(label: &str, key: &str, value: &str) -> Result<(), StudyError> {
+    match control_words(value) {
+        None => Ok(()),
+        Some(words) => Err(StudyError::new(label, key, words).with_hint(
+            "remove the line break or control character: it would end the job script's line and \
+             run what follows it as a command",
+        )),
+    }
+}
+
 /// A word of a shell command, quoted for bash.
 fn quote(s: &str) -> String {
     if !s.is_empty()
@@ -483,8 +519,72 @@ impl Batch<'_> {
             .join(format!("{}-{id}.toml", self.base.name))
     }
 
-    /// The job script of a submission of `ids` (task i runs `ids[i]`).
-    fn script(&self, name: &str, ids: &[String], resume: &[bool]) -> String {
+    /// Every value of this batch that goes into its job scripts, with what it is (for the
+    /// message that refuses it).
+    fn script_values(&self) -> Vec<(String, String)> {
+        let s = self.slurm;
+        let mut v = vec![
+            ("the study folder (--out)".to_string(), self.root.display().to_string()),
+            ("the runs folder".to_string(), self.runs_dir.display().to_string()),
+            ("the Slurm folder".to_string(), self.state.display().to_string()),
+            (
+                "the base case's folder (its path)".to_string(),
+                self.base_dir.display().to_string(),
+            ),
+            (
+                "the base case's file name (its path)".to_string(),
+                self.base.name.clone(),
+            ),
+            (
+                "the path of the repose binary".to_string(),
+                self.exe.display().to_string(),
+            ),
+        ];
+        let options = [
+            ("slurm.partition (or --partition)", &s.partition),
+            ("slurm.time_limit (or --time-limit)", &s.time_limit),
+            ("slurm.memory (or --memory)", &s.memory),
+        ];
+        for (key, value) in options {
+            if let Some(value) = value {
+                v.push((key.to_string(), value.clone()));
+            }
+        }
+        for (i, a) in s.sbatch_args.iter().enumerate() {
+            v.push((format!("slurm.sbatch_args[{i}] (or --sbatch-arg)"), a.clone()));
+        }
+        v.extend(
+            self.runs
+                .iter()
+                .map(|r| ("a run id".to_string(), r.id.clone())),
+        );
+        v
+    }
+
+    /// Refuses the batch when a value that goes into its job scripts holds a control character
+    /// (before any file of the batch is written).
+    fn check_script_values(&self) -> Result<(), StudyErrors> {
+        let errors: Vec<StudyError> = self
+            .script_values()
+            .iter()
+            .filter_map(|(key, value)| check_script_value(self.opts.label, key, value).err())
+            .collect();
+        if errors.is_empty() {
+            Ok(())
+        } else {
+            Err(StudyErrors { errors })
+        }
+    }
+
+    /// The job script of a submission of `ids` (task i runs `ids[i]`). Every value in it is
+    /// checked to be one line ([`Self::check_script_values`]) and quoted for bash (sbatch reads
+    /// the quotes of `#SBATCH` lines as bash does); no free text (a study's or a target's name)
+    /// is written into it, not even into a comment.
+    fn script(&self, name: &str, ids: &[String], resume: &[bool]) -> Result<String, StudyErrors> {
+        self.check_script_values()?;
+        for id in ids.iter().chain(std::iter::once(&name.to_string())) {
+            check_script_value(self.opts.label, "a job's name or run id", id)?;
+        }
         let s = self.slurm;
         let runs = self.runs_dir.display().to_string();
         let state = self.state.display().to_string();
@@ -492,10 +592,10 @@ impl Batch<'_> {
         let _ = writeln!(t, "#!/bin/bash");
         let _ = writeln!(
             t,
-            "# repose {}: runs of the study {} (written by repose; resubmitting it by hand is \
-             safe only while the study process is not running)",
+            "# repose {}: runs of the study in {} (written by repose; resubmitting it by hand \
+             is safe only while the study process is not running)",
             crate::VERSION,
-            self.opts.label
+            quote(&self.root.display().to_string())
         );
         let _ = writeln!(t, "#SBATCH --job-name={}", quote(name));
         let throttle = s.max_running.map_or(String::new(), |m| format!("%{m}"));
@@ -517,7 +617,7 @@ impl Batch<'_> {
             quote(&format!("{}/logs/%A_%a.out", self.state.display()))
         );
         for a in &s.sbatch_args {
-            let _ = writeln!(t, "#SBATCH {a}");
+            let _ = writeln!(t, "#SBATCH {}", quote(a));
         }
         let _ = writeln!(t, "set -u");
         let _ = writeln!(t, "study={}", quote(&self.root.display().to_string()));
@@ -561,13 +661,13 @@ impl Batch<'_> {
         );
         let _ = writeln!(
             t,
-            "exec {} run \"$slurm/cases/{}-$id.toml\" --base-dir {} --out \"$runs/.tmp-$id\" --threads {} --quiet ${{resume[$SLURM_ARRAY_TASK_ID]}}",
+            "exec {} run \"$slurm/cases/\"{}\"-$id.toml\" --base-dir {} --out \"$runs/.tmp-$id\" --threads {} --quiet ${{resume[$SLURM_ARRAY_TASK_ID]}}",
             quote(&self.exe.display().to_string()),
-            self.base.name.replace(['"', '$', '`', '\\'], "_"),
+            quote(&self.base.name),
             quote(&self.base_dir.display().to_string()),
             s.cpus_per_run
         );
-        t
+        Ok(t)
     }
 
     /// Prepares `ids` (their cases, their folders) and submits them as one array job; records
@@ -593,7 +693,8 @@ impl Batch<'_> {
         let n = subs.len();
         let name = format!("repose-{}-{n}", self.token);
         let script_path = self.state.join(format!("job-{n:03}.sh"));
-        fs::write(&script_path, self.script(&name, ids, &resume))
+        let script = self.script(&name, ids, &resume).map_err(StudyErrorsOr::Bad)?;
+        fs::write(&script_path, script)
             .with_context(|| format!("writing {}", script_path.display()))?;
         subs.push(Submission {
             name: name.clone(),
@@ -851,6 +952,8 @@ pub fn run_batch(
         exe: std::env::current_exe().context("the path of the repose binary")?,
         token,
     };
+    // A value that would break a line of the job scripts is refused before anything is written.
+    ctx.check_script_values()?;
     let max_array = max_array_size();
     // Submissions whose job id was never recorded: find them by name.
     let mut changed = false;
@@ -1269,6 +1372,26 @@ mod tests {
         assert_eq!(quote("a b"), "'a b'");
         assert_eq!(quote("it's"), "'it'\\''s'");
         assert_eq!(quote(""), "''");
+    }
+
+    #[test]
+    fn control_characters_are_found_and_named() {
+        assert_eq!(control_character("--account=lab"), None);
+        assert_eq!(control_character("µ-partition ü"), None);
+        for (value, name) in [
+            ("debug\ntouch /tmp/x\n#", "a line break (\\n)"),
+            ("a\rb", "a carriage return (\\r)"),
+            ("a\tb", "a tab (\\t)"),
+            ("a\u{7f}", "U+007F"),
+            ("a\u{1b}[2J", "U+001B"),
+        ] {
+            let words = control_words(value).unwrap();
+            assert!(words.contains(name), "{value:?}: {words}");
+            assert!(!words.contains('\n') && !words.contains('\r'), "{words}");
+        }
+        let e = check_script_value("s.toml", "slurm.partition", "x\ny").unwrap_err();
+        assert_eq!(e.key, "slurm.partition");
+        assert!(e.to_string().starts_with("s.toml: slurm.partition: \"x\\ny\" holds a line break"));
     }
 
     #[test]
