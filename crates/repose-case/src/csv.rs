@@ -9,7 +9,7 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use crate::errors::{CaseError, ErrorKind, Location, nearest};
+use crate::errors::{CaseError, ErrorKind, Location, file_excerpt, nearest};
 use crate::files::{MAX_PARTICLE_FILE_BYTES, read_capped};
 
 /// The columns of a particle file, in the order of `bench/column-10k.csv`.
@@ -101,13 +101,29 @@ pub fn parse_particle_csv(
     };
     // Map each required column to its position in the header.
     let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let looks_numeric = names.first().is_some_and(|n| n.parse::<f64>().is_ok());
+    if !looks_numeric && !names.iter().any(|n| COLUMNS.contains(n)) {
+        // Not a particle file at all (any file can be named): say so, quoting only its start.
+        return Err(vec![error(
+            Some(header_line),
+            format!(
+                "{file} is not a particle file: its first line `{}` names none of the columns",
+                file_excerpt(header)
+            ),
+            Some(format!(
+                "a particle file is a CSV file whose first line is the header `{}`; check the \
+                 path in `{key}`",
+                COLUMNS.join(",")
+            )),
+        )]);
+    }
     let mut errors = Vec::new();
     let mut position = [usize::MAX; 10];
     for (i, name) in names.iter().enumerate() {
         match COLUMNS.iter().position(|c| c == name) {
             Some(c) if position[c] != usize::MAX => errors.push(error(
                 Some(header_line),
-                format!("the header names column `{name}` twice"),
+                format!("the header names column `{}` twice", COLUMNS[c]),
                 None,
             )),
             Some(c) => position[c] = i,
@@ -115,14 +131,16 @@ pub fn parse_particle_csv(
                 let suggestion = nearest(name, COLUMNS)
                     .map(|k| format!("; did you mean `{k}`?"))
                     .unwrap_or_default();
-                let looks_numeric = name.parse::<f64>().is_ok();
                 errors.push(error(
                     Some(header_line),
                     if looks_numeric {
                         "the first line must be a header naming the columns, but it holds numbers"
                             .to_string()
                     } else {
-                        format!("unknown column `{name}` in the header{suggestion}")
+                        format!(
+                            "unknown column `{}` in the header{suggestion}",
+                            file_excerpt(name)
+                        )
                     },
                     Some(format!("the header is `{}`", COLUMNS.join(","))),
                 ));
@@ -167,7 +185,8 @@ pub fn parse_particle_csv(
                     _ => {
                         problem = Some(format!(
                             "column `{}` holds `{}`, which is not a finite number",
-                            COLUMNS[c], fields[p]
+                            COLUMNS[c],
+                            file_excerpt(fields[p])
                         ));
                         break;
                     }

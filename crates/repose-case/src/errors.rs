@@ -188,6 +188,29 @@ pub fn excerpt(value: &str) -> String {
     format!("{head}… ({} characters)", value.chars().count())
 }
 
+/// Characters a message quotes of an input file's content ([`file_excerpt`]).
+pub const FILE_EXCERPT_CHARS: usize = 24;
+
+/// A short, printable excerpt of text read from an input file, to quote in a message: its first
+/// [`FILE_EXCERPT_CHARS`] characters with control and other invisible characters escaped
+/// (`\u{1b}`), and `…` where it was cut. A path in a case file can name any file (`/etc/passwd`
+/// as a mesh): a message about it says that the file is not of its kind without copying it out.
+pub fn file_excerpt(text: &str) -> String {
+    let mut out = String::new();
+    for (k, c) in text.chars().enumerate() {
+        if k == FILE_EXCERPT_CHARS {
+            out.push('…');
+            break;
+        }
+        if c.is_control() || matches!(c, '\u{200b}'..='\u{200f}' | '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}' | '\u{feff}') {
+            out.extend(c.escape_unicode());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
 /// `text` with every quoted value longer than [`MAX_QUOTED_CHARS`] replaced by its
 /// [`excerpt`], and cut at [`MAX_PART_CHARS`].
 fn shorten(text: &str) -> std::borrow::Cow<'_, str> {

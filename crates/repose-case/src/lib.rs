@@ -130,6 +130,45 @@ pub fn parse(text: &str, base_dir: &Path, name: &str) -> Result<Case, CaseErrors
     parse_labelled(text, base_dir, name, name)
 }
 
+/// A study or calibration file given as a case: it has `[study]` or `[calibration]` and none of
+/// a case's own tables. Said as such, with the command that runs it, instead of as unknown keys.
+fn study_file(doc: &document::Document<'_>) -> Option<CaseError> {
+    let root = doc.root();
+    let has = |k: &str| root.get(k).is_some();
+    if ["simulation", "materials", "particles", "particle_files", "experiment"]
+        .iter()
+        .any(|k| has(k))
+    {
+        return None;
+    }
+    let (key, what) = if has("study") {
+        ("study", "a study file (it has [study])")
+    } else if has("calibration") {
+        ("calibration", "a calibration file (it has [calibration])")
+    } else {
+        return None;
+    };
+    let mut e = doc.error(
+        ErrorKind::UnknownKey,
+        key,
+        format!("{} is {what}, not a case file", doc.file()),
+    );
+    e.hint = Some(if key == "study" {
+        format!(
+            "run it with `repose sweep {0}` (a sweep) or `repose calibrate {0}` (its \
+             [calibration]); a case file has [simulation], [materials] and particles",
+            doc.file()
+        )
+    } else {
+        format!(
+            "run it with `repose calibrate {}`; a case file has [simulation], [materials] and \
+             particles",
+            doc.file()
+        )
+    });
+    Some(e)
+}
+
 fn parse_labelled(
     text: &str,
     base_dir: &Path,
@@ -137,6 +176,11 @@ fn parse_labelled(
     label: &str,
 ) -> Result<Case, CaseErrors> {
     let doc = document::Document::parse(text, label)?;
+    if let Some(error) = study_file(&doc) {
+        return Err(CaseErrors {
+            errors: vec![error],
+        });
+    }
     let mut problems = validate::Problems::new(&doc);
     let partial = read::read(&doc, &mut problems.errors);
     validate::check_ranges(&partial, &mut problems);

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 use repose_dem::walls::{GeometryError, TriMesh, is_degenerate_triangle};
 
+use crate::errors::FILE_EXCERPT_CHARS;
 use crate::files::{CappedReadError, MAX_MESH_FILE_BYTES, bytes, read_capped};
 
 /// Why an STL file could not be loaded. Every message names the file.
@@ -19,12 +20,13 @@ pub enum StlError {
         error: std::io::Error,
     },
     #[error(
-        "{} is not a valid STL file: it reads neither as ASCII STL (`solid name`, then facets) nor as binary STL (80-byte header, triangle count, 50 bytes per triangle): {error}",
+        "{} is not a valid STL file: it reads neither as ASCII STL (`solid name`, then facets) nor as binary STL (80-byte header, triangle count, 50 bytes per triangle): {reason}",
         .path.display()
     )]
     NotStl {
         path: PathBuf,
-        error: std::io::Error,
+        /// What the reader found, quoting at most a short excerpt of each line it read.
+        reason: String,
     },
     #[error(
         "STL file {} is larger than the {} limit for a mesh (5.4 million binary triangles)",
@@ -96,7 +98,7 @@ pub fn parse_stl(mut bytes: Vec<u8>, scale: f64, path: &Path) -> Result<TriMesh,
     disambiguate_binary_header(&mut bytes);
     let stl = stl_io::read_stl(&mut Cursor::new(bytes)).map_err(|error| StlError::NotStl {
         path: path_buf(),
-        error,
+        reason: cut_quotes(&error.to_string()),
     })?;
     if stl.faces.is_empty() {
         return Err(StlError::Empty { path: path_buf() });
@@ -138,6 +140,53 @@ pub fn parse_stl(mut bytes: Vec<u8>, scale: f64, path: &Path) -> Result<TriMesh,
         path: path_buf(),
         error,
     })
+}
+
+/// `message` with each double-quoted part (a line of the file, as `stl_io` quotes it) cut to a
+/// short excerpt: any file can be named as a mesh, and a message does not copy it out.
+fn cut_quotes(message: &str) -> String {
+    let mut out = String::with_capacity(message.len().min(256));
+    let mut chars = message.chars();
+    let mut quoted: Option<usize> = None;
+    while let Some(c) = chars.next() {
+        match (quoted, c) {
+            (None, '"') => {
+                quoted = Some(0);
+                out.push(c);
+            }
+            (Some(_), '"') => {
+                quoted = None;
+                out.push(c);
+            }
+            (Some(n), _) => {
+                // An escape (`\n`, `\"`, `\u{1b}`) counts as one character and is kept whole.
+                let mut unit = String::from(c);
+                if c == '\\' {
+                    match chars.next() {
+                        Some('u') => {
+                            unit.push('u');
+                            for d in chars.by_ref() {
+                                unit.push(d);
+                                if d == '}' {
+                                    break;
+                                }
+                            }
+                        }
+                        Some(d) => unit.push(d),
+                        None => {}
+                    }
+                }
+                if n < FILE_EXCERPT_CHARS {
+                    out.push_str(&unit);
+                } else if n == FILE_EXCERPT_CHARS {
+                    out.push('…');
+                }
+                quoted = Some(n + 1);
+            }
+            (None, _) => out.push(c),
+        }
+    }
+    out
 }
 
 /// `stl_io` takes a file that starts with `solid ` for ASCII. A binary STL's 80-byte header is

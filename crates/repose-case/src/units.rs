@@ -172,6 +172,19 @@ pub enum UnitError {
         /// What is wrong with it.
         reason: &'static str,
     },
+    /// A power written without its caret, as in `kg/m3`.
+    #[error(
+        "cannot read the unit `{unit}` of `{text}`: a power is written with a caret; did you mean \
+         `{suggestion}`?"
+    )]
+    BarePower {
+        /// The unit expression.
+        unit: String,
+        /// The string given.
+        text: String,
+        /// The unit with carets before its powers (`kg/m^3`).
+        suggestion: String,
+    },
     /// The unit has the wrong dimension for the key.
     #[error(
         "`{text}` is {found_article}{found}, but this key takes {expected_article}{expected}; write it like `{example}`, or as a bare number in {si}"
@@ -394,10 +407,32 @@ pub fn parse_unit(unit: &str, text: &str) -> Result<(f64, Dimension), UnitError>
                 k += 1;
             }
             Some(Token::Symbol(_)) => divide = false,
+            Some(Token::Integer(_)) => {
+                return Err(UnitError::BarePower {
+                    unit: unit.to_string(),
+                    text: text.to_string(),
+                    suggestion: with_carets(unit),
+                });
+            }
             Some(_) => return Err(malformed("expected an operator (*, /) or a unit symbol")),
         }
     }
     Ok((factor, dim))
+}
+
+/// `unit` with a caret before each power written straight after its symbol: `kg/m3` is
+/// `kg/m^3`, `m2 s-1` is `m^2 s^-1`.
+fn with_carets(unit: &str) -> String {
+    let mut out = String::with_capacity(unit.len() + 2);
+    let mut after_symbol = false;
+    for c in unit.chars() {
+        if after_symbol && (c.is_ascii_digit() || c == '-' || c == '+') {
+            out.push('^');
+        }
+        after_symbol = c.is_alphabetic() || c == '°';
+        out.push(c);
+    }
+    out
 }
 
 /// Reads a string such as `"6 mm"` into its SI value and dimension.
@@ -716,6 +751,20 @@ mod tests {
         assert!(Length::parse("1e400 m").is_err());
         assert!(Length::parse("").is_err());
         assert!(Length::parse("6 //m").is_err());
+    }
+
+    /// `density = "1500 kg/m3"` was refused as malformed without saying how powers are written.
+    #[test]
+    fn a_power_without_its_caret_is_refused_with_the_caret_form() {
+        let e = Density::parse("1500 kg/m3").unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, UnitError::BarePower { .. }), "{msg}");
+        assert!(msg.contains("did you mean `kg/m^3`?"), "{msg}");
+        let e = Pressure::parse("1 N*m-2").unwrap_err().to_string();
+        assert!(e.contains("`N*m^-2`"), "{e}");
+        let e = SpecificEnergy::parse("1 m2/s2").unwrap_err().to_string();
+        assert!(e.contains("`m^2/s^2`"), "{e}");
+        assert!(close(Density::parse("1500 kg/m^3").unwrap().si(), 1500.0));
     }
 
     #[test]

@@ -26,8 +26,9 @@ pub fn report(case: &Case) -> String {
     );
     let _ = writeln!(
         out,
-        "  simulated time {:.6} s, seed {}",
-        case.duration, case.seed
+        "  simulated time {} s, seed {}",
+        num(case.duration),
+        case.seed
     );
     for r in &case.rayleigh_times {
         let _ = writeln!(
@@ -136,9 +137,9 @@ pub fn report(case: &Case) -> String {
     {
         let spec = f.spec();
         let when = match spec.insertion {
-            Insertion::AllAtOnce { at } => format!("all at t = {at} s"),
+            Insertion::AllAtOnce { at } => format!("all at t = {} s", num(at)),
             Insertion::Rate { per_second, start } => {
-                format!("{per_second} per second from t = {start} s")
+                format!("{} per second from t = {} s", num(per_second), num(start))
             }
         };
         let shapes: Vec<&str> = spec
@@ -207,6 +208,20 @@ pub fn report(case: &Case) -> String {
     out
 }
 
+/// A value as the case would write it, to six significant digits: `0.9` for what arithmetic
+/// made 0.8999999999999999, `2000`, `1.5e-7` (no run of zeros for a very small or large value).
+pub fn num(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let rounded: f64 = format!("{x:.5e}").parse().unwrap_or(x);
+    if (1e-4..1e7).contains(&rounded.abs()) {
+        format!("{rounded}")
+    } else {
+        format!("{rounded:e}")
+    }
+}
+
 fn vector(v: DVec3) -> String {
     format!("[{:.4}, {:.4}, {:.4}]", v.x, v.y, v.z)
 }
@@ -234,5 +249,23 @@ fn region(r: &Region) -> String {
         Region::Box { min, max } => {
             format!("the box from {} m to {} m", vector(*min), vector(*max))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::num;
+
+    /// `repose check` printed `0.8999999999999999 s` for a time the case gave as 0.9 s less
+    /// arithmetic: values print to six significant digits.
+    #[test]
+    fn values_print_rounded() {
+        assert_eq!(num(0.3 * 3.0), "0.9");
+        assert_eq!(num(0.1 + 0.2), "0.3");
+        assert_eq!(num(2000.0), "2000");
+        assert_eq!(num(0.0), "0");
+        assert_eq!(num(1.234_567_89e-7), "1.23457e-7");
+        assert_eq!(num(3.0e12), "3e12");
+        assert_eq!(num(-0.25), "-0.25");
     }
 }

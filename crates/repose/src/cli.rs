@@ -23,8 +23,22 @@ pub enum Command {
     /// Run a study: a grid of parameter values with repeats, statistics per point, t-tests
     /// against the experiment, a plot and an HTML report. Resumes an interrupted sweep.
     Sweep(StudyArgs),
-    /// Calibrate one parameter against a target response: a design with repeats, a fit, its
-    /// inversion with a confidence interval, a confirmation at the estimate and the validation.
+    /// Calibrate parameters against measurements: one parameter against one target (a study
+    /// file), or several parameters against several tests at once (a calibration file with
+    /// `method = "bayesian"`).
+    ///
+    /// A study file ([study] with [calibration]): a design of runs with repeats at values of the
+    /// one parameter, a fit of the response, its inversion at the target with Fieller's
+    /// confidence interval, confirmation runs at the estimate, and the [[validation]] points.
+    ///
+    /// A calibration file ([calibration] with method = "bayesian", [[calibration.parameters]]
+    /// and [[calibration.targets]]): a first design, a Gaussian-process surrogate of each test's response,
+    /// rounds of runs where the posterior needs them within the budget, a posterior with 95 %
+    /// intervals and correlations, which parameters the tests identify, and confirmation runs at
+    /// the posterior mean (posterior.json, plots, report.html).
+    ///
+    /// docs/studies.md describes both files; examples: studies/paper-quick.toml (a study file)
+    /// and studies/ball-bayes.toml (a calibration file, seconds).
     Calibrate(StudyArgs),
 }
 

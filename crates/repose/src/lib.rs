@@ -29,6 +29,10 @@ pub fn capped_threads(asked: usize) -> (usize, bool) {
     }
 }
 
+// First: its `eprintln!` stands in for the standard one in the modules below.
+#[macro_use]
+pub mod console;
+
 pub mod check;
 pub mod checkpoint;
 pub mod frames;

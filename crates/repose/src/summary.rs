@@ -87,7 +87,8 @@ pub struct Summary {
     pub responses: serde_json::Map<String, serde_json::Value>,
     /// The experiment's phases, per-method angles and particle counts.
     pub experiment: Option<serde_json::Value>,
-    /// What interrupted the run: `"SIGINT"`, `"SIGTERM"` or `"stop_at"` (only when interrupted).
+    /// What interrupted the run: `"SIGINT"`, `"SIGTERM"`, `"SIGHUP"` or `"stop_at"` (only when
+    /// interrupted).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub interrupted_by: Option<String>,
     /// Simulated times at which the run was resumed from a checkpoint (only when it was) [s].

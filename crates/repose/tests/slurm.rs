@@ -2,9 +2,10 @@
 //! local sweep's byte for byte; a study process killed while its tasks run and started again
 //! (nothing submitted twice, nothing lost); a task that fails (reported with its Slurm state,
 //! exit code and log, then retried); a calibration round trip; the shared-folder check of the
-//! job script. Mocking sbatch proves nothing, so these need a cluster: `.ci/run` starts a
-//! one-node one with `scripts/slurm-test-cluster.sh start`. Without one (`sinfo` fails, or no
-//! node is up) each test says so and passes without checking anything.
+//! job script. Mocking sbatch proves nothing, so these need a cluster: they are ignored by a
+//! plain `cargo test`, and `.ci/run` starts a one-node one with `scripts/slurm-test-cluster.sh
+//! start` and runs them with `cargo test -p repose --test slurm -- --ignored`. Run so without a
+//! cluster (`sinfo` fails, or no node is up), each fails saying so.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -13,7 +14,7 @@ use std::time::{Duration, Instant};
 mod support;
 use support::{json, physics, read_csv, repose, spawn, temp, text};
 
-/// Whether a Slurm cluster answers; if not, why (printed by the caller, which then skips).
+/// Whether a Slurm cluster answers; if not, why.
 fn cluster() -> Result<(), String> {
     let o = Command::new("sinfo")
         .args(["-h", "-o", "%T"])
@@ -35,16 +36,14 @@ fn cluster() -> Result<(), String> {
     Ok(())
 }
 
-macro_rules! need_cluster {
-    () => {
-        if let Err(why) = cluster() {
-            eprintln!(
-                "SKIPPED: no Slurm cluster to test against ({why}); start one with \
-                 scripts/slurm-test-cluster.sh start (as root), as .ci/run does"
-            );
-            return;
-        }
-    };
+/// Fails the test when no Slurm cluster answers.
+fn need_cluster() {
+    if let Err(why) = cluster() {
+        panic!(
+            "no Slurm cluster to test against ({why}); start one with \
+             scripts/slurm-test-cluster.sh start (as root), as .ci/run does"
+        );
+    }
 }
 
 /// Starts `repose sweep STUDY --out OUT --scheduler slurm EXTRA...` (output captured).
@@ -107,8 +106,9 @@ n = 6
 "#;
 
 #[test]
+#[ignore = "needs a Slurm cluster: scripts/slurm-test-cluster.sh start (as .ci/run does)"]
 fn a_sweep_on_slurm_gives_the_local_sweeps_bits() {
-    need_cluster!();
+    need_cluster();
     let dir = temp("same");
     let study = study_file(&dir, "same", SWEEP);
     let (local, cluster) = (dir.join("local"), dir.join("cluster"));
@@ -201,8 +201,9 @@ values = [0.5, 0.9]
 "#;
 
 #[test]
+#[ignore = "needs a Slurm cluster: scripts/slurm-test-cluster.sh start (as .ci/run does)"]
 fn a_killed_study_process_reattaches_without_submitting_twice() {
-    need_cluster!();
+    need_cluster();
     let dir = temp("reattach");
     let study = study_file(&dir, "reattach", LONGER);
     let out = dir.join("out");
@@ -304,8 +305,9 @@ fn kill_task(out: &Path, id: &str) {
 }
 
 #[test]
+#[ignore = "needs a Slurm cluster: scripts/slurm-test-cluster.sh start (as .ci/run does)"]
 fn a_failed_task_is_reported_and_retried() {
-    need_cluster!();
+    need_cluster();
     let dir = temp("retry");
     let study = study_file(&dir, "retry", LONGER);
     let out = dir.join("out");
@@ -356,8 +358,9 @@ fn a_failed_task_is_reported_and_retried() {
 /// processes, then SIGKILL after its KillWait) leaves a checkpoint; the study resubmits it with
 /// `--resume`, and the run continues from there to the bits of an uninterrupted local run.
 #[test]
+#[ignore = "needs a Slurm cluster: scripts/slurm-test-cluster.sh start (as .ci/run does)"]
 fn a_task_stopped_by_slurm_resumes_from_its_checkpoint() {
-    need_cluster!();
+    need_cluster();
     let dir = temp("resume");
     let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/cases/study-ball.toml");
     let case = dir.join("ball-checkpoints.toml");
@@ -446,8 +449,9 @@ fn a_task_stopped_by_slurm_resumes_from_its_checkpoint() {
 }
 
 #[test]
+#[ignore = "needs a Slurm cluster: scripts/slurm-test-cluster.sh start (as .ci/run does)"]
 fn a_calibration_round_trip_on_slurm() {
-    need_cluster!();
+    need_cluster();
     let dir = temp("calibrate");
     let study = study_file(
         &dir,
@@ -494,8 +498,9 @@ model = "linear"
 }
 
 #[test]
+#[ignore = "needs a Slurm cluster: scripts/slurm-test-cluster.sh start (as .ci/run does)"]
 fn cancel_stops_the_jobs_and_the_study_process() {
-    need_cluster!();
+    need_cluster();
     let dir = temp("cancel");
     let study = study_file(&dir, "cancel", LONGER);
     let out = dir.join("out");
@@ -523,8 +528,9 @@ fn cancel_stops_the_jobs_and_the_study_process() {
 }
 
 #[test]
+#[ignore = "needs a Slurm cluster: scripts/slurm-test-cluster.sh start (as .ci/run does)"]
 fn options_that_slurm_refuses_exit_2() {
-    need_cluster!();
+    need_cluster();
     let dir = temp("refused");
     let study = study_file(&dir, "refused", SWEEP);
     let out = dir.join("out");

@@ -588,15 +588,14 @@ fn chromium() -> Option<PathBuf> {
     None
 }
 
+/// A study's report drawn by a browser. Ignored by a plain `cargo test`: `.ci/run` installs
+/// Chromium and runs it with `-- --ignored`; run so without Chromium, it fails saying so.
 #[test]
+#[ignore = "needs Chromium (apt-get install chromium), as .ci/run installs it"]
 fn report_renders_in_headless_chromium() {
-    let Some(browser) = chromium() else {
-        println!(
-            "SKIPPED report_renders_in_headless_chromium: Chromium is not installed \
-             (Debian: apt-get install chromium)"
-        );
-        return;
-    };
+    let browser = chromium().expect(
+        "Chromium is not installed (Debian: apt-get install chromium); .ci/run installs it",
+    );
     let dir = temp("chromium");
     let study = study_file(&dir, SWEEP);
     let out = dir.join("out");

@@ -30,6 +30,8 @@ pub(super) struct Driver<'a> {
     pub(super) opts: &'a RunOptions,
     pub(super) outputs: Outputs,
     pub(super) bar: ProgressBar,
+    /// Progress lines, where there is no bar ([`RunOptions::progress_lines`]).
+    pub(super) lines: Option<ProgressLines>,
     pub(super) total_steps: u64,
     pub(super) sphere_steps: f64,
     pub(super) loop_time: Duration,
@@ -69,6 +71,9 @@ impl Driver<'_> {
                 sim.world.bodies.len(),
                 rate
             ));
+        }
+        if let Some(lines) = &mut self.lines {
+            lines.after_step(self.case, sim, phase, self.sphere_steps, self.loop_time);
         }
         Ok(())
     }
@@ -201,6 +206,61 @@ impl PhaseObserver<anyhow::Error> for Driver<'_> {
         let r = Driver::after_step(self, sim, phase, sim.world.spheres.len() as f64, elapsed);
         self.last = Instant::now();
         r
+    }
+}
+
+/// Progress as lines on standard error, for a log file or a pipe where a bar cannot be drawn:
+/// one when an experiment enters a phase, and one every `every` of wall time.
+pub(super) struct ProgressLines {
+    every: Duration,
+    next: Instant,
+    phase: String,
+}
+
+impl ProgressLines {
+    /// Lines every `every`, the first `every` from now.
+    pub(super) fn new(every: Duration) -> Self {
+        Self {
+            every,
+            next: Instant::now() + every,
+            phase: String::new(),
+        }
+    }
+
+    fn after_step(
+        &mut self,
+        case: &Case,
+        sim: &Simulation,
+        phase: &str,
+        sphere_steps: f64,
+        loop_time: Duration,
+    ) {
+        let t = sim.world.time;
+        if phase != self.phase {
+            phase.clone_into(&mut self.phase);
+            if !phase.is_empty() {
+                eprintln!("{}: phase {phase} from t = {t:.4} s", case.name);
+            }
+        }
+        let now = Instant::now();
+        if now < self.next {
+            return;
+        }
+        self.next = now + self.every;
+        let rate = sphere_steps / loop_time.as_secs_f64().max(1e-9);
+        let of = if case.experiment.is_some() {
+            format!("at most {:.4} s", case.duration)
+        } else {
+            format!("{:.4} s ({:.0} %)", case.duration, 100.0 * t / case.duration)
+        };
+        let sep = if phase.is_empty() { "" } else { ": " };
+        eprintln!(
+            "{}: {phase}{sep}t = {t:.4} s of {of}, step {}, {} particles, {rate:.2e} \
+             sphere-steps/s",
+            case.name,
+            sim.world.step,
+            sim.world.bodies.len()
+        );
     }
 }
 

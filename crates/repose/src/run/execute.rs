@@ -9,7 +9,7 @@ use repose_case::Case;
 use repose_dem::health::Instability;
 use repose_lab::experiment::{LabTest, Outcome, Progress};
 
-use super::driver::{Driver, progress_bar, spinner};
+use super::driver::{Driver, ProgressLines, progress_bar, spinner};
 use super::outputs::{
     Outputs, listed_outputs, planned_files, remove_leftover_temporaries, remove_previous_outputs,
     write_geometry,
@@ -82,6 +82,7 @@ pub fn execute(mut case: Case, opts: &RunOptions) -> Result<RunOutcome> {
             last_written: None,
         },
         bar: ProgressBar::hidden(),
+        lines: opts.progress_lines.map(ProgressLines::new),
         total_steps,
         sphere_steps: 0.0,
         loop_time: Duration::ZERO,

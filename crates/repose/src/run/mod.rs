@@ -32,7 +32,11 @@ use crate::summary::Summary;
 pub struct RunOptions {
     pub out_dir: PathBuf,
     pub threads: usize,
+    /// A progress bar on standard error (for a terminal).
     pub progress: bool,
+    /// Progress lines on standard error instead (for a log file or a pipe): a line at each
+    /// phase of an experiment and one every this much wall time.
+    pub progress_lines: Option<std::time::Duration>,
     pub export_geometry: bool,
     /// Continue from the newest complete checkpoint in `out_dir` (`--resume`) instead of
     /// starting afresh.
@@ -55,6 +59,7 @@ impl Default for RunOptions {
             out_dir: PathBuf::from("out"),
             threads: crate::cores(),
             progress: false,
+            progress_lines: None,
             export_geometry: false,
             resume: false,
             allow_other_build: false,
@@ -67,7 +72,7 @@ impl Default for RunOptions {
 /// Why a run stopped before its end, to be resumed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Interruption {
-    /// A signal (SIGINT 2 or SIGTERM 15).
+    /// A signal (SIGHUP 1, SIGINT 2 or SIGTERM 15).
     Signal(i32),
     /// [`RunOptions::stop_at`] was reached.
     StopAt,
@@ -77,6 +82,7 @@ impl Interruption {
     /// The words in `summary.json` (`interrupted_by`).
     pub fn describe(self) -> String {
         match self {
+            Interruption::Signal(SIGHUP) => "SIGHUP".into(),
             Interruption::Signal(SIGINT) => "SIGINT".into(),
             Interruption::Signal(SIGTERM) => "SIGTERM".into(),
             Interruption::Signal(n) => format!("signal {n}"),
@@ -84,8 +90,8 @@ impl Interruption {
         }
     }
 
-    /// The process exit code: 128 + the signal (130 for SIGINT, 143 for SIGTERM); 0 for a stop
-    /// that was asked for.
+    /// The process exit code: 128 + the signal (129 for SIGHUP, 130 for SIGINT, 143 for
+    /// SIGTERM); 0 for a stop that was asked for.
     pub fn exit_code(self) -> u8 {
         match self {
             Interruption::Signal(n) => (128 + n.clamp(0, 127)) as u8,
@@ -94,9 +100,10 @@ impl Interruption {
     }
 }
 
-/// Registers SIGINT and SIGTERM handlers that set the returned flag to the signal's number (for
-/// [`RunOptions::interrupt`]); a second signal of either kind ends the process at once with
-/// 128 + its number. For binaries: signal handlers are process-wide.
+/// Registers SIGINT, SIGTERM and SIGHUP handlers that set the returned flag to the signal's
+/// number (for [`RunOptions::interrupt`]); a second signal of any of them ends the process at
+/// once with 128 + its number. SIGHUP (the terminal closed, the session ended) stops as SIGTERM
+/// does. For binaries: signal handlers are process-wide.
 ///
 /// # Errors
 /// When the handlers cannot be installed.
@@ -104,7 +111,8 @@ pub fn watch_signals() -> std::io::Result<Arc<AtomicUsize>> {
     use signal_hook::flag;
     let flag = Arc::new(AtomicUsize::new(0));
     let seen = Arc::new(std::sync::atomic::AtomicBool::new(false));
-    for (signal, code) in [(SIGINT, 130), (SIGTERM, 143)] {
+    for signal in [SIGHUP, SIGINT, SIGTERM] {
+        let code = 128 + signal;
         // The first registered action runs first: exit if a signal came before, then mark this
         // one, then record which it was.
         flag::register_conditional_shutdown(signal, code, Arc::clone(&seen))?;
@@ -114,6 +122,7 @@ pub fn watch_signals() -> std::io::Result<Arc<AtomicUsize>> {
     Ok(flag)
 }
 
+const SIGHUP: i32 = signal_hook::consts::SIGHUP;
 const SIGINT: i32 = signal_hook::consts::SIGINT;
 const SIGTERM: i32 = signal_hook::consts::SIGTERM;
 

@@ -1490,15 +1490,24 @@ pub fn dry_run(study: &BayesStudy, opts: &StudyOptions) -> Result<String, StudyF
     Ok(s)
 }
 
-/// `repose calibrate FILE` for a Bayesian file: loads, runs (or plans), prints; the exit code.
-pub fn command(path: &Path, opts: &StudyOptions, dry: bool) -> u8 {
+/// `repose calibrate FILE` for a Bayesian file: loads, runs (or plans), prints its report to
+/// `out`; the exit code.
+///
+/// # Errors
+/// A report that cannot be written to `out`.
+pub fn command(
+    path: &Path,
+    opts: &StudyOptions,
+    dry: bool,
+    out: &mut dyn std::io::Write,
+) -> std::io::Result<u8> {
     let bad = |e: &StudyErrors| {
         eprintln!("{e}");
         2
     };
     let study = match load(path) {
         Ok(s) => s,
-        Err(e) => return bad(&e),
+        Err(e) => return Ok(bad(&e)),
     };
     let failed = |f: StudyFailure| match f {
         StudyFailure::BadInput(e) => bad(&e),
@@ -1515,34 +1524,33 @@ pub fn command(path: &Path, opts: &StudyOptions, dry: bool) -> u8 {
     };
     if dry {
         return match dry_run(&study, opts) {
-            Ok(t) => {
-                print!("{t}");
-                0
-            }
-            Err(f) => failed(f),
+            Ok(t) => write!(out, "{t}").map(|()| 0),
+            Err(f) => Ok(failed(f)),
         };
     }
     match calibrate(&study, opts) {
         Ok(o) => {
-            println!(
+            writeln!(
+                out,
                 "calibration {}: bayesian, {} simulation(s) of a budget of {}; stopped: {}",
                 study.name,
                 o.simulations(),
                 study.settings.budget,
                 o.reason.words()
-            );
+            )?;
             for (p, m) in study.parameters.iter().zip(&o.posterior.summary.marginals) {
-                println!(
+                writeln!(
+                    out,
                     "{} = {} (median {}), 95 % interval [{}, {}]",
                     p.name,
                     sig(m.mean),
                     sig(m.median),
                     sig(m.interval_95.0),
                     sig(m.interval_95.1)
-                );
+                )?;
             }
             for w in &o.words {
-                println!("{w}");
+                writeln!(out, "{w}")?;
             }
             // Failed runs make their parameters unlikely: say why they failed, so that a test set
             // up too small (not the material) is seen and mended.
@@ -1553,7 +1561,8 @@ pub fn command(path: &Path, opts: &StudyOptions, dry: bool) -> u8 {
                     .filter(|r| r.target == k && r.result.status != RunStatus::Ok)
                     .collect();
                 if let Some(first) = failed.first() {
-                    println!(
+                    writeln!(
+                        out,
                         "target '{}': {} of {} run(s) gave no value, which the posterior reads as \
                          parameters the material does not have; the first: {} ({}). If the test \
                          itself is too small or too short for them, mend the target's set and run \
@@ -1563,7 +1572,7 @@ pub fn command(path: &Path, opts: &StudyOptions, dry: bool) -> u8 {
                         o.runs.iter().filter(|r| r.target == k).count(),
                         first.result.detail,
                         first.result.run.id
-                    );
+                    )?;
                 }
             }
             for ((t, p), c) in study
@@ -1588,19 +1597,20 @@ pub fn command(path: &Path, opts: &StudyOptions, dry: bool) -> u8 {
                     Some(Err(e)) => format!("; confirmation: {e}"),
                     None => String::new(),
                 };
-                println!(
+                writeln!(
+                    out,
                     "target '{}': measured {}, predicted {} [{}, {}]{conf}",
                     t.name,
                     sig(t.target.mean),
                     sig(p.mean),
                     sig(p.band_95.0),
                     sig(p.band_95.1)
-                );
+                )?;
             }
-            println!("simulations: {}", o.simulations());
-            println!("report: {}", o.out_dir.join("report.html").display());
-            0
+            writeln!(out, "simulations: {}", o.simulations())?;
+            writeln!(out, "report: {}", o.out_dir.join("report.html").display())?;
+            Ok(0)
         }
-        Err(f) => failed(f),
+        Err(f) => Ok(failed(f)),
     }
 }

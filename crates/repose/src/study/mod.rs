@@ -79,7 +79,7 @@ pub struct StudyOptions {
     pub progress: bool,
     /// Where the runs run [default: the study file's `scheduler`, else on this machine].
     pub scheduler: Option<slurm::Scheduler>,
-    /// Set to a signal's number by SIGINT or SIGTERM ([`crate::run::watch_signals`]): the runs in
+    /// Set to a signal's number by SIGINT, SIGTERM or SIGHUP ([`crate::run::watch_signals`]): the runs in
     /// flight stop with a checkpoint, no new run starts, and the study ends with
     /// [`runner::Interrupted`]; the same command continues from the checkpoints.
     pub interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicUsize>>,

@@ -86,7 +86,7 @@ pub struct BatchOptions<'a> {
     pub label: &'a str,
     /// Where the runs run: on this machine (`jobs` at a time) or as Slurm job arrays.
     pub scheduler: super::slurm::Scheduler,
-    /// SIGINT/SIGTERM's flag (see [`super::StudyOptions::interrupt`]); runs on this machine only
+    /// SIGINT/SIGTERM/SIGHUP's flag (see [`super::StudyOptions::interrupt`]); runs on this machine only
     /// (a Slurm array's runs are the scheduler's to stop).
     pub interrupt: Option<Arc<AtomicUsize>>,
 }
@@ -102,7 +102,7 @@ impl BatchOptions<'_> {
     }
 }
 
-/// A batch stopped by SIGINT or SIGTERM: the runs that were in flight wrote a checkpoint into
+/// A batch stopped by SIGINT, SIGTERM or SIGHUP: the runs that were in flight wrote a checkpoint into
 /// their temporary folders and are neither results nor failures; the next start of the same
 /// command resumes them (the same bits as runs never stopped) and runs the rest.
 #[derive(Debug)]
@@ -128,11 +128,7 @@ impl Interrupted {
 
 impl std::fmt::Display for Interrupted {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let name = match self.signal {
-            2 => "SIGINT".to_string(),
-            15 => "SIGTERM".to_string(),
-            n => format!("signal {n}"),
-        };
+        let name = crate::run::Interruption::Signal(self.signal).describe();
         write!(
             f,
             "interrupted ({name}) with {} of {} run(s) of this batch finished; ",

@@ -505,18 +505,20 @@ fn stl_ascii_round_trips() {
 }
 
 /// Optional cross-check with an independent reader: meshio, if the Python interpreter named by
-/// `REPOSE_PYTHON` (default `python3`) can import it. Skips with a message otherwise.
+/// `REPOSE_PYTHON` (default `python3`) can import it; ignored by a plain `cargo test` (run it with
+/// `-- --ignored` where meshio is installed), and failing when meshio is missing.
 #[test]
-fn meshio_reads_the_vtu_if_available() {
+#[ignore = "needs Python with meshio (pip install meshio; REPOSE_PYTHON names the interpreter)"]
+fn meshio_reads_the_vtu() {
     let python = std::env::var("REPOSE_PYTHON").unwrap_or_else(|_| "python3".into());
     let has_meshio = std::process::Command::new(&python)
         .args(["-c", "import meshio"])
         .output()
         .is_ok_and(|o| o.status.success());
-    if !has_meshio {
-        eprintln!("skipping: `{python} -c \"import meshio\"` failed (set REPOSE_PYTHON)");
-        return;
-    }
+    assert!(
+        has_meshio,
+        "`{python} -c \"import meshio\"` failed (set REPOSE_PYTHON)"
+    );
     let dir = temp_dir("meshio");
     let s = sample(0.25);
     let script = "import sys, meshio\n\
@@ -570,18 +572,17 @@ fn meshio_reads_the_vtu_if_available() {
 
 /// Optional cross-check with VTK's own XML readers (the ones ParaView uses), if the Python
 /// interpreter named by `REPOSE_PYTHON` (default `python3`) can import `vtk`. Any error or warning
-/// the readers report fails the test. Skips with a message otherwise.
+/// the readers report fails the test. Ignored by a plain `cargo test` (run it with `-- --ignored`
+/// where VTK's Python module is installed), and failing when it is missing.
 #[test]
-fn vtk_readers_accept_the_files_if_available() {
+#[ignore = "needs Python with vtk (pip install vtk; REPOSE_PYTHON names the interpreter)"]
+fn vtk_readers_accept_the_files() {
     let python = std::env::var("REPOSE_PYTHON").unwrap_or_else(|_| "python3".into());
     let has_vtk = std::process::Command::new(&python)
         .args(["-c", "import vtk"])
         .output()
         .is_ok_and(|o| o.status.success());
-    if !has_vtk {
-        eprintln!("skipping: `{python} -c \"import vtk\"` failed (set REPOSE_PYTHON)");
-        return;
-    }
+    assert!(has_vtk, "`{python} -c \"import vtk\"` failed (set REPOSE_PYTHON)");
     let dir = temp_dir("pyvtk");
     let s = sample(0.25);
     let (v, t) = sample_mesh();
