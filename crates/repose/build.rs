@@ -3,46 +3,13 @@
 //! reports say which code made a result (the crate version alone does not change between commits).
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+#[path = "build/git.rs"]
+mod git;
+use git::{commit_files, git};
 
 /// The files whose changes make another build: what `modified` looks at and what reruns this.
 const SOURCE: [&str; 4] = ["crates", "Cargo.toml", "Cargo.lock", ".cargo"];
-
-fn git(root: &Path, args: &[&str]) -> Option<String> {
-    // No optional locks: `git status` would otherwise rewrite .git/index for nothing.
-    let out = Command::new("git")
-        .arg("--no-optional-locks")
-        .args(args)
-        .current_dir(root)
-        .output()
-        .ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
-}
-
-/// The files git changes when the checked-out commit changes.
-fn commit_files(root: &Path) -> Vec<PathBuf> {
-    let Some(dir) = git(root, &["rev-parse", "--absolute-git-dir"]) else {
-        return Vec::new();
-    };
-    let dir = PathBuf::from(dir);
-    // A worktree's branches live in the main repository's folder.
-    let common = git(
-        root,
-        &["rev-parse", "--path-format=absolute", "--git-common-dir"],
-    )
-    .map_or_else(|| dir.clone(), PathBuf::from);
-    let mut files = vec![dir.join("HEAD"), dir.join("logs/HEAD")];
-    if let Some(branch) = git(root, &["symbolic-ref", "-q", "HEAD"]) {
-        let loose = common.join(&branch);
-        if !loose.exists() {
-            files.push(common.join("packed-refs"));
-        }
-        files.push(loose);
-    }
-    files
-}
 
 fn main() {
     let root: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -66,10 +33,8 @@ fn main() {
     };
     println!("cargo:rustc-env=REPOSE_BUILD={build}");
 
-    // Again when the commit changes: HEAD (a checkout), the branch it names (a commit, a reset)
-    // and the packed refs where that branch has no file of its own, and HEAD's log (written on
-    // every move of HEAD). Not the index, which `git status` rewrites: a change to the source
-    // reruns this through the source folders below, which is what `modified` reads.
+    // Again when the commit changes (`commit_files`), not when the index does: a change to the
+    // source reruns this through the source folders below, which is what `modified` reads.
     if own {
         for p in commit_files(&root) {
             if p.exists() {

@@ -781,7 +781,7 @@ pub(crate) fn build(
                     "time_step = \"auto\" gives {} s ({} x the smallest Rayleigh time {} s)",
                     num(time_step),
                     num(file.simulation.time_step_fraction),
-                    min_rayleigh.as_ref().map_or(f64::NAN, |m| m.time)
+                    num(min_rayleigh.as_ref().map_or(f64::NAN, |m| m.time))
                 ),
                 "a Rayleigh time this long means a material far softer than any real one: \
                  check youngs_modulus and density, or make duration longer than the step",

@@ -207,6 +207,38 @@ fn sighup_stops_a_run_with_a_checkpoint() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A run started under `nohup` (SIGHUP ignored, to outlive the terminal) goes on ignoring it:
+/// watching SIGHUP must not undo what the user asked for. SIGTERM still stops it.
+#[test]
+fn a_run_under_nohup_goes_on_after_sighup() {
+    let dir = temp("nohup");
+    let case = long_case(&dir);
+    let out = dir.join("out");
+    let child = Command::new("nohup")
+        .arg(env!("CARGO_BIN_EXE_repose"))
+        .args(["run", case.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args(["-q", "--threads", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for("the run's summary", || {
+        std::fs::read_to_string(out.join("summary.json")).is_ok_and(|s| s.contains("running"))
+    });
+    hang_up(&child);
+    std::thread::sleep(Duration::from_millis(500));
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["status"], "running", "stopped by an ignored SIGHUP: {s:#}");
+    let sent = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(143), "{}", text(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Reproduction: SIGHUP ended `repose sweep` with 129 and no checkpoint of its run in flight.
 /// It stops the sweep as SIGTERM does: the run in flight keeps a checkpoint in its temporary
 /// folder, and the sweep exits 129 saying so.

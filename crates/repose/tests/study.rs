@@ -652,6 +652,109 @@ fn report_renders_in_headless_chromium() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Runs headless Chromium on `page` in a window 1200 px wide, the page's scripts run, and
+/// returns the DOM it ends with.
+fn chromium_dom(browser: &Path, page: &Path, profile: &Path) -> String {
+    let child = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
+            &format!("--user-data-dir={}", profile.display()),
+            "--window-size=1200,1600",
+            "--dump-dom",
+            &format!("file://{}", page.display()),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let (done, wait) = std::sync::mpsc::channel();
+    let pid = child.id();
+    std::thread::spawn(move || done.send(child.wait_with_output()));
+    match wait.recv_timeout(Duration::from_secs(120)) {
+        Ok(o) => String::from_utf8_lossy(&o.unwrap().stdout).into_owned(),
+        Err(_) => {
+            let _ = Command::new("kill").args(["-9", &pid.to_string()]).status();
+            panic!("Chromium did not finish within 120 s");
+        }
+    }
+}
+
+/// Reproduction: a Bayesian calibration's report in a window 1200 px wide showed its targets'
+/// table cut at the right, the confirmation column behind a scroll bar, because no cell could
+/// wrap. Drawn by Chromium, every table of a report with that table fits the page: no table
+/// ends right of 1200 px and none is wider than the box that holds it.
+#[test]
+#[ignore = "needs Chromium (apt-get install chromium), as .ci/run installs it"]
+fn report_tables_fit_1200_px_in_headless_chromium() {
+    let browser = chromium().expect(
+        "Chromium is not installed (Debian: apt-get install chromium); .ci/run installs it",
+    );
+    let dir = temp("chromium-wide");
+    let mut html = repose::study::report::Html::new("calibration glass ball on steel");
+    let header: Vec<String> = [
+        "target",
+        "measured",
+        "predicted (95 % band)",
+        "scatter SD",
+        "runs",
+        "confirmation at the posterior mean",
+        "t-test",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let row = |name: &str, bad: bool| {
+        (
+            vec![
+                format!("{name} (ball-drop-on-a-steel-plate, measurements.apex_after_impact)"),
+                "0.019482 ± 4.800e-4 (n = 12)".to_string(),
+                "0.019460 [0.018902, 0.020018]".to_string(),
+                "2.153e-4".to_string(),
+                "14 ok, 0 failed".to_string(),
+                "0.019510 ± 1.204e-4 (n = 6)".to_string(),
+                "Welch: t = 0.06123, p = 0.9524: consistent".to_string(),
+            ],
+            bad,
+        )
+    };
+    html.table(
+        &header,
+        &[
+            row("first rebound of the dropped glass ball", false),
+            row("second rebound", true),
+        ],
+    );
+    let page = dir.join("report.html");
+    let measure = "<script>\n\
+        const cut = [];\n\
+        for (const t of document.querySelectorAll('table')) {\n\
+          const r = t.getBoundingClientRect();\n\
+          if (r.right > 1200) cut.push('a table ends at ' + r.right + ' px');\n\
+          const box = t.parentElement;\n\
+          if (box.scrollWidth > box.clientWidth + 1)\n\
+            cut.push('a table ' + box.scrollWidth + ' px wide in a box of ' + box.clientWidth);\n\
+        }\n\
+        const page = document.documentElement.scrollWidth;\n\
+        if (page > 1200) cut.push('the page is ' + page + ' px wide');\n\
+        document.body.setAttribute('data-layout', cut.length ? cut.join('; ') : 'fits');\n\
+        </script>\n</body>";
+    std::fs::write(&page, html.finish().replace("</body>", measure)).unwrap();
+    let dom = chromium_dom(&browser, &page, &dir.join("profile"));
+    let layout = dom
+        .split("data-layout=\"")
+        .nth(1)
+        .and_then(|s| s.split('"').next())
+        .unwrap_or_else(|| panic!("Chromium ran no script: {dom}"));
+    assert_eq!(layout, "fits", "{layout}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Issue 11, defect 5: two study processes on one output folder, the second started once the
 /// first holds the lock: the second exits 2 naming the first (which finishes every run); a lock
 /// left by a killed process is recognised and taken over.

@@ -103,7 +103,8 @@ impl Interruption {
 /// Registers SIGINT, SIGTERM and SIGHUP handlers that set the returned flag to the signal's
 /// number (for [`RunOptions::interrupt`]); a second signal of any of them ends the process at
 /// once with 128 + its number. SIGHUP (the terminal closed, the session ended) stops as SIGTERM
-/// does. For binaries: signal handlers are process-wide.
+/// does, unless the process was started ignoring it (`nohup`), which it then goes on ignoring.
+/// For binaries: signal handlers are process-wide.
 ///
 /// # Errors
 /// When the handlers cannot be installed.
@@ -112,6 +113,9 @@ pub fn watch_signals() -> std::io::Result<Arc<AtomicUsize>> {
     let flag = Arc::new(AtomicUsize::new(0));
     let seen = Arc::new(std::sync::atomic::AtomicBool::new(false));
     for signal in [SIGHUP, SIGINT, SIGTERM] {
+        if signal == SIGHUP && ignored_at_start(SIGHUP) {
+            continue;
+        }
         let code = 128 + signal;
         // The first registered action runs first: exit if a signal came before, then mark this
         // one, then record which it was.
@@ -120,6 +124,19 @@ pub fn watch_signals() -> std::io::Result<Arc<AtomicUsize>> {
         flag::register_usize(signal, Arc::clone(&flag), signal as usize)?;
     }
     Ok(flag)
+}
+
+/// Whether the process started with `signal` ignored (as `nohup` starts a command with SIGHUP
+/// ignored): the signal mask `SigIgn` of /proc/self/status, on Linux; elsewhere `false`.
+fn ignored_at_start(signal: i32) -> bool {
+    let Ok(status) = std::fs::read_to_string("/proc/self/status") else {
+        return false;
+    };
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("SigIgn:"))
+        .and_then(|mask| u64::from_str_radix(mask.trim(), 16).ok())
+        .is_some_and(|mask| (1..=64).contains(&signal) && mask & (1 << (signal - 1)) != 0)
 }
 
 const SIGHUP: i32 = signal_hook::consts::SIGHUP;

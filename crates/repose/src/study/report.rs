@@ -339,10 +339,10 @@ impl Html {
 const STYLE: &str = "body { font-family: 'DejaVu Sans', Arial, sans-serif; margin: 2em auto; \
 max-width: 1100px; color: #222; line-height: 1.4; }
 h1 { font-size: 1.6em; } h2 { font-size: 1.25em; margin-top: 1.6em; border-bottom: 1px solid #ccc; }
-table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.9em; }
-th, td { border: 1px solid #ccc; padding: 0.2em 0.5em; text-align: right; }
+table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.9em; max-width: 100%; }
+th, td { border: 1px solid #ccc; padding: 0.2em 0.5em; text-align: right; overflow-wrap: anywhere; }
 th { background: #f0f0f0; } table.facts th, table.facts td { text-align: left; }
-td { white-space: nowrap; } td:last-child { white-space: normal; text-align: left; }
+td:last-child { text-align: left; }
 tr.bad td { background: #fde8e8; }
 div.wide { overflow-x: auto; }
 figure { margin: 1em 0; } figure svg { max-width: 100%; height: auto; }
