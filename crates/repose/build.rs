@@ -3,24 +3,13 @@
 //! reports say which code made a result (the crate version alone does not change between commits).
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+#[path = "build/git.rs"]
+mod git;
+use git::{commit_files, git};
 
 /// The files whose changes make another build: what `modified` looks at and what reruns this.
 const SOURCE: [&str; 4] = ["crates", "Cargo.toml", "Cargo.lock", ".cargo"];
-
-fn git(root: &Path, args: &[&str]) -> Option<String> {
-    // No optional locks: `git status` would otherwise rewrite .git/index, which this script
-    // watches, and every build would make the next one rerun it.
-    let out = Command::new("git")
-        .arg("--no-optional-locks")
-        .args(args)
-        .current_dir(root)
-        .output()
-        .ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
-}
 
 fn main() {
     let root: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -44,13 +33,10 @@ fn main() {
     };
     println!("cargo:rustc-env=REPOSE_BUILD={build}");
 
-    // Again when HEAD moves (a commit, a checkout), the index changes, or a source file might.
-    if let Some(dir) = own
-        .then(|| git(&root, &["rev-parse", "--absolute-git-dir"]))
-        .flatten()
-    {
-        for f in ["HEAD", "logs/HEAD", "index"] {
-            let p = Path::new(&dir).join(f);
+    // Again when the commit changes (`commit_files`), not when the index does: a change to the
+    // source reruns this through the source folders below, which is what `modified` reads.
+    if own {
+        for p in commit_files(&root) {
             if p.exists() {
                 println!("cargo:rerun-if-changed={}", p.display());
             }

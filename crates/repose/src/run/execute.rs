@@ -9,7 +9,7 @@ use repose_case::Case;
 use repose_dem::health::Instability;
 use repose_lab::experiment::{LabTest, Outcome, Progress};
 
-use super::driver::{Driver, progress_bar, spinner};
+use super::driver::{Driver, ProgressLines, progress_bar, spinner};
 use super::outputs::{
     Outputs, check_resumable, listed_outputs, planned_files, refuse_links,
     refuse_overwriting_inputs, remove_leftover_temporaries, remove_previous_outputs,
@@ -126,6 +126,7 @@ fn run_locked(mut case: Case, opts: &RunOptions, running: &mut bool) -> Result<R
             last_written: None,
         },
         bar: ProgressBar::hidden(),
+        lines: opts.progress_lines.map(ProgressLines::new),
         total_steps,
         sphere_steps: 0.0,
         loop_time: Duration::ZERO,

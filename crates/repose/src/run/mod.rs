@@ -32,7 +32,11 @@ use crate::summary::Summary;
 pub struct RunOptions {
     pub out_dir: PathBuf,
     pub threads: usize,
+    /// A progress bar on standard error (for a terminal).
     pub progress: bool,
+    /// Progress lines on standard error instead (for a log file or a pipe): a line at each
+    /// phase of an experiment and one every this much wall time.
+    pub progress_lines: Option<std::time::Duration>,
     pub export_geometry: bool,
     /// Continue from the newest complete checkpoint in `out_dir` (`--resume`) instead of
     /// starting afresh.
@@ -59,6 +63,7 @@ impl Default for RunOptions {
             out_dir: PathBuf::from("out"),
             threads: crate::cores(),
             progress: false,
+            progress_lines: None,
             export_geometry: false,
             resume: false,
             allow_other_build: false,
@@ -72,7 +77,7 @@ impl Default for RunOptions {
 /// Why a run stopped before its end, to be resumed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Interruption {
-    /// A signal (SIGINT 2 or SIGTERM 15).
+    /// A signal (SIGHUP 1, SIGINT 2 or SIGTERM 15).
     Signal(i32),
     /// [`RunOptions::stop_at`] was reached.
     StopAt,
@@ -82,6 +87,7 @@ impl Interruption {
     /// The words in `summary.json` (`interrupted_by`).
     pub fn describe(self) -> String {
         match self {
+            Interruption::Signal(SIGHUP) => "SIGHUP".into(),
             Interruption::Signal(SIGINT) => "SIGINT".into(),
             Interruption::Signal(SIGTERM) => "SIGTERM".into(),
             Interruption::Signal(n) => format!("signal {n}"),
@@ -89,8 +95,8 @@ impl Interruption {
         }
     }
 
-    /// The process exit code: 128 + the signal (130 for SIGINT, 143 for SIGTERM); 0 for a stop
-    /// that was asked for.
+    /// The process exit code: 128 + the signal (129 for SIGHUP, 130 for SIGINT, 143 for
+    /// SIGTERM); 0 for a stop that was asked for.
     pub fn exit_code(self) -> u8 {
         match self {
             Interruption::Signal(n) => (128 + n.clamp(0, 127)) as u8,
@@ -99,9 +105,11 @@ impl Interruption {
     }
 }
 
-/// Registers SIGINT and SIGTERM handlers that set the returned flag to the signal's number (for
-/// [`RunOptions::interrupt`]); a second signal of either kind ends the process at once with
-/// 128 + its number. For binaries: signal handlers are process-wide.
+/// Registers SIGINT, SIGTERM and SIGHUP handlers that set the returned flag to the signal's
+/// number (for [`RunOptions::interrupt`]); a second signal of any of them ends the process at
+/// once with 128 + its number. SIGHUP (the terminal closed, the session ended) stops as SIGTERM
+/// does, unless the process was started ignoring it (`nohup`), which it then goes on ignoring.
+/// For binaries: signal handlers are process-wide.
 ///
 /// # Errors
 /// When the handlers cannot be installed.
@@ -109,7 +117,11 @@ pub fn watch_signals() -> std::io::Result<Arc<AtomicUsize>> {
     use signal_hook::flag;
     let flag = Arc::new(AtomicUsize::new(0));
     let seen = Arc::new(std::sync::atomic::AtomicBool::new(false));
-    for (signal, code) in [(SIGINT, 130), (SIGTERM, 143)] {
+    for signal in [SIGHUP, SIGINT, SIGTERM] {
+        if signal == SIGHUP && ignored_at_start(SIGHUP) {
+            continue;
+        }
+        let code = 128 + signal;
         // The first registered action runs first: exit if a signal came before, then mark this
         // one, then record which it was.
         flag::register_conditional_shutdown(signal, code, Arc::clone(&seen))?;
@@ -119,6 +131,20 @@ pub fn watch_signals() -> std::io::Result<Arc<AtomicUsize>> {
     Ok(flag)
 }
 
+/// Whether the process started with `signal` ignored (as `nohup` starts a command with SIGHUP
+/// ignored): the signal mask `SigIgn` of /proc/self/status, on Linux; elsewhere `false`.
+fn ignored_at_start(signal: i32) -> bool {
+    let Ok(status) = std::fs::read_to_string("/proc/self/status") else {
+        return false;
+    };
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("SigIgn:"))
+        .and_then(|mask| u64::from_str_radix(mask.trim(), 16).ok())
+        .is_some_and(|mask| (1..=64).contains(&signal) && mask & (1 << (signal - 1)) != 0)
+}
+
+const SIGHUP: i32 = signal_hook::consts::SIGHUP;
 const SIGINT: i32 = signal_hook::consts::SIGINT;
 const SIGTERM: i32 = signal_hook::consts::SIGTERM;
 
