@@ -31,6 +31,7 @@ pub fn capped_threads(asked: usize) -> (usize, bool) {
 
 pub mod check;
 pub mod checkpoint;
+pub mod facts;
 pub mod frames;
 pub mod measurements;
 pub mod output;
