@@ -4,11 +4,11 @@ calibration that runs each parameter sample as a repose case, in this process.
     import repose, repose.grainlearning
     from grainlearning import BayesianCalibration
 
-    case = repose.Case.from_file("cases/examples/ball-on-plate.toml")
+    case = repose.Case.from_file("cases/calibration/ball-drop.toml")
     run_sim = repose.grainlearning.callback(
         case,
         parameters={"e": "interactions[glass,steel].restitution"},
-        responses=["measurements.rebound_height"],
+        responses=["measurements.apex"],
         out="gl-runs",
     )
     calibration = BayesianCalibration.from_dict({..., "callback": run_sim, ...})
@@ -33,25 +33,33 @@ from . import Case, CaseError, UnstableRunError, run
 FAILED_VALUE = 1.0e20
 
 
+CaseLike = Union[Case, str, "os.PathLike[str]"]
+
+
+def _case(c: CaseLike) -> Case:
+    return c if isinstance(c, Case) else Case.from_file(os.fspath(c))
+
+
 class Callback:
     """A GrainLearning callback: `callback(calib)` runs each row of `calib.system.param_data`
     and hands the responses to `calib.system.set_sim_data`. Make one with `callback(...)`."""
 
     def __init__(
         self,
-        base_case: Case,
+        cases: Dict[str, Case],
         parameters: Mapping[str, Union[str, Sequence[str]]],
-        responses: Sequence[str],
+        responses: Sequence[Tuple[str, str]],
         out: Union[str, "os.PathLike[str]"],
         threads: Optional[int],
         failed_value: float,
     ) -> None:
-        self.base_case = base_case
+        self.cases = cases
         self.parameters: Dict[str, List[str]] = {
             name: [paths] if isinstance(paths, str) else list(paths)
             for name, paths in parameters.items()
         }
-        self.responses: List[str] = list(responses)
+        #: `(case label, key path)` of each response, in GrainLearning's `obs_names` order.
+        self.responses: List[Tuple[str, str]] = list(responses)
         self.out = Path(out)
         self.threads = threads
         self.failed_value = float(failed_value)
@@ -59,26 +67,34 @@ class Callback:
         self.failures: List[Tuple[int, int, Dict[str, float], str]] = []
 
     def run_sample(self, values: Dict[str, float], out_dir: Path) -> List[float]:
-        """Runs the base case with `values` (parameter name: value in SI units) into `out_dir`
-        and returns its responses, in the order of `responses`.
+        """Runs each case with `values` (parameter name: value in SI units) into `out_dir` (into
+        `out_dir/<label>` when there are several cases) and returns the responses, in the order
+        of `responses`.
 
         Raises `CaseError`, `UnstableRunError` or `KeyError` (a response the run did not give).
         """
-        case = self.base_case.copy()
-        case.update({path: value for name, value in values.items() for path in self.parameters[name]})
-        result = run(case, out=out_dir, threads=self.threads)
+        changes = {path: value for name, value in values.items() for path in self.parameters[name]}
+        results = {}
+        for label, base in self.cases.items():
+            case = base.copy()
+            case.update(changes)
+            where = out_dir if len(self.cases) == 1 else out_dir / label
+            results[label] = run(case, out=where, threads=self.threads)
         found = []
-        for r in self.responses:
-            v = result.response(r)
+        for label, path in self.responses:
+            v = results[label].response(path)
             if v is None:
-                raise KeyError(f"the run gave no number at {r!r} (status: {result.status})")
+                raise KeyError(
+                    f"the run gave no number at {path!r} (status: {results[label].status})"
+                )
             found.append(v)
         return found
 
     def __call__(self, calib: Any, **_kwargs: Any) -> None:
         import numpy as np
 
-        system = calib.system
+        # GrainLearning 2.0 hands the calibration (`calib.system`); its 1.x the system itself.
+        system = getattr(calib, "system", calib)
         names = list(getattr(system, "param_names", None) or self.parameters)
         unknown = [n for n in names if n not in self.parameters]
         if unknown:
@@ -102,26 +118,43 @@ class Callback:
 
 
 def callback(
-    base_case: Union[Case, str, "os.PathLike[str]"],
+    base_case: Union[CaseLike, Mapping[str, CaseLike]],
     parameters: Mapping[str, Union[str, Sequence[str]]],
-    responses: Sequence[str],
+    responses: Sequence[Union[str, Tuple[str, str]]],
     out: Union[str, "os.PathLike[str]"] = "grainlearning-runs",
     threads: Optional[int] = None,
     failed_value: float = FAILED_VALUE,
 ) -> Callback:
     """A callback for GrainLearning's `BayesianCalibration` (`"callback": ...`).
 
-    - `base_case`: the case (or case file) every sample starts from.
-    - `parameters`: GrainLearning's parameter name → the study key path (or key paths) it sets,
-      in SI units: `{"mu": "interactions[glass,glass].sliding_friction"}`.
+    - `base_case`: the case (or case file) every sample starts from; or, for several tests at
+      once, a dict of them by a label (`{"drop": ..., "roll": ...}`), each run once per sample.
+    - `parameters`: GrainLearning's parameter name → the study key path (or key paths) it sets
+      in every case, in SI units: `{"mu": "interactions[glass,glass].sliding_friction"}`.
     - `responses`: key paths into each run's `summary.json` (as a study's `response`), one per
-      observable of GrainLearning's `obs_names`, in that order.
-    - `out`: runs go into `out/iter<k>/sample<i>/`.
+      observable of GrainLearning's `obs_names`, in that order; with several cases, each a
+      `(label, key path)` pair.
+    - `out`: runs go into `out/iter<k>/sample<i>/` (and `.../<label>/` with several cases).
     - `failed_value`: what a failed run gives for each response (see the module's help).
     """
-    if not isinstance(base_case, Case):
-        base_case = Case.from_file(os.fspath(base_case))
-    return Callback(base_case, parameters, responses, out, threads, failed_value)
+    if isinstance(base_case, Mapping):
+        cases = {str(label): _case(c) for label, c in base_case.items()}
+    else:
+        cases = {"case": _case(base_case)}
+    pairs: List[Tuple[str, str]] = []
+    for r in responses:
+        if isinstance(r, str):
+            if len(cases) != 1:
+                raise ValueError(
+                    f"with several cases each response is a (label, key path) pair, not {r!r}"
+                )
+            pairs.append((next(iter(cases)), r))
+        else:
+            label, path = r
+            if label not in cases:
+                raise ValueError(f"response {r!r}: no case labelled {label!r} ({list(cases)})")
+            pairs.append((label, path))
+    return Callback(cases, parameters, pairs, out, threads, failed_value)
 
 
 __all__ = ["Callback", "FAILED_VALUE", "callback"]

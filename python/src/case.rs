@@ -179,6 +179,24 @@ impl PyCase {
         PySimulation::of(py, self, threads)
     }
 
+    /// The case's simulation at the state of a checkpoint (`Simulation`): `path` is a checkpoint
+    /// file, or a folder (`sim.checkpoint(out)`'s `out`, or a run's output folder of a case
+    /// without an experiment) whose newest valid checkpoint is taken. Stepping it on gives the
+    /// bits of a simulation that was never stopped, as `repose run --resume` does.
+    ///
+    /// Raises `ResumeError` when there is no checkpoint, or one of another case, or of another
+    /// build (unless `allow_other_build`: the bits then differ).
+    #[pyo3(signature = (path, threads = None, allow_other_build = false))]
+    fn resume(
+        &self,
+        py: Python<'_>,
+        path: PathBuf,
+        threads: Option<usize>,
+        allow_other_build: bool,
+    ) -> PyResult<PySimulation> {
+        PySimulation::resume(py, self, &path, threads, allow_other_build)
+    }
+
     /// A copy of the case, to change without changing this one.
     fn copy(&self) -> PyCase {
         self.clone()

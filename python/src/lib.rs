@@ -26,6 +26,7 @@ fn _repose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run::run_case, m)?)?;
     m.add_function(wrap_pyfunction!(study::run_study, m)?)?;
     m.add_function(wrap_pyfunction!(cores, m)?)?;
+    m.add_function(wrap_pyfunction!(run::_panic, m)?)?;
     m.add_function(wrap_pyfunction!(summary_number, m)?)?;
     Ok(())
 }

@@ -146,3 +146,19 @@ pub fn panic_text(panic: &Box<dyn std::any::Any + Send>) -> String {
         .or_else(|| panic.downcast_ref::<String>().cloned())
         .unwrap_or_else(|| "a panic without a message".into())
 }
+
+/// Panics with `message` inside the guard of a run (`guarded`: on the worker thread a run uses,
+/// caught as a run catches it) or outside it (where pyo3 catches it): for the package's tests,
+/// which show that a panic becomes a Python exception and does not end the interpreter.
+#[pyfunction]
+#[pyo3(signature = (message, guarded = true))]
+pub fn _panic(py: Python<'_>, message: &str, guarded: bool) -> PyResult<()> {
+    if !guarded {
+        panic!("{message}");
+    }
+    let interrupt = Arc::new(AtomicUsize::new(0));
+    let (outcome, _) = with_interrupt(py, &interrupt, || {
+        std::panic::catch_unwind(|| -> () { panic!("{message}") })
+    });
+    outcome.map_err(|panic| PyRuntimeError::new_err(format!("repose panicked: {}", panic_text(&panic))))
+}

@@ -1,15 +1,16 @@
 //! `repose.Simulation`: a case's world stepped from Python, its state read as numpy arrays.
 
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use repose_dem::stepper::Simulation;
 
 use crate::case::PyCase;
-use crate::errors::UnstableRunError;
+use crate::errors::{ResumeError, UnstableRunError};
 use crate::run::{panic_text, thread_count};
 
 /// How often a stepping loop looks for Ctrl-C.
@@ -24,7 +25,10 @@ const SIGNAL_POLL: Duration = Duration::from_millis(50);
 pub struct PySimulation {
     sim: Simulation,
     pool: rayon::ThreadPool,
+    /// The case's name.
     name: String,
+    /// The case's `case.resolved.toml`, which its checkpoints carry.
+    resolved_case: String,
 }
 
 /// Rows of three of `values`, as an `(n, 3)` float64 array.
@@ -35,56 +39,92 @@ fn rows3<'py>(py: Python<'py>, values: &[glam::DVec3]) -> Bound<'py, PyArray2<f6
         .into_pyarray(py)
 }
 
+/// The worker threads to step `case` on; a `ValueError` for a case with an experiment, whose
+/// phases only `repose.run` runs.
+fn stepping_pool(
+    py: Python<'_>,
+    case: &PyCase,
+    threads: Option<usize>,
+) -> PyResult<rayon::ThreadPool> {
+    if let Some(e) = &case.case.experiment {
+        return Err(PyValueError::new_err(format!(
+            "the case has an experiment ({}), whose phases only repose.run runs; step a case \
+             without [experiment]",
+            e.key()
+        )));
+    }
+    let threads = thread_count(py, threads)?;
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| PyRuntimeError::new_err(format!("starting the worker threads: {e}")))
+}
+
 impl PySimulation {
     /// Builds the simulation of `case` with `threads` workers.
     pub fn of(py: Python<'_>, case: &PyCase, threads: Option<usize>) -> PyResult<Self> {
-        if let Some(e) = &case.case.experiment {
-            return Err(PyValueError::new_err(format!(
-                "the case has an experiment ({}), whose phases only repose.run runs; step a case \
-                 without [experiment]",
-                e.key()
-            )));
-        }
-        let threads = thread_count(py, threads)?;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(|e| PyRuntimeError::new_err(format!("starting the worker threads: {e}")))?;
+        let pool = stepping_pool(py, case, threads)?;
         let mut built = case.case.clone();
         let sim = built
             .take_simulation()
             .map_err(|e| PyValueError::new_err(format!("a factory could not be prepared: {e}")))?;
-        Ok(Self {
-            sim,
-            pool,
-            name: built.name,
-        })
+        Ok(Self::with(sim, pool, &case.case))
     }
 
-    /// Steps until the step count is `target` (or the run goes unstable); Ctrl-C stops it
-    /// between two steps with `KeyboardInterrupt`.
+    /// Builds the simulation of `case` at the state of the checkpoint at `path` (a file, or a
+    /// folder whose newest valid checkpoint is taken), with `threads` workers.
+    pub fn resume(
+        py: Python<'_>,
+        case: &PyCase,
+        path: &Path,
+        threads: Option<usize>,
+        allow_other_build: bool,
+    ) -> PyResult<Self> {
+        let pool = stepping_pool(py, case, threads)?;
+        let sim = py
+            .detach(|| repose::stepping::resume_stepped(&case.case, path, allow_other_build))
+            .map_err(|e| ResumeError::new_err(format!("cannot resume: {e}")))?;
+        Ok(Self::with(sim, pool, &case.case))
+    }
+
+    /// The simulation `sim` of `case`, stepped on `pool`.
+    pub fn with(sim: Simulation, pool: rayon::ThreadPool, case: &repose_case::Case) -> Self {
+        Self {
+            sim,
+            pool,
+            name: case.name.clone(),
+            resolved_case: case.resolved_toml.clone(),
+        }
+    }
+
+    /// Steps until the step count is `target` (or the run goes unstable), without the GIL, in
+    /// stretches of about [`SIGNAL_POLL`]; between two, this thread (the main one, where
+    /// Python sees Ctrl-C) looks for signals, and Ctrl-C stops it with `KeyboardInterrupt`.
     fn step_to(&mut self, py: Python<'_>, target: u64) -> PyResult<()> {
-        let sim = &mut self.sim;
-        let pool = &self.pool;
-        let ended = py.detach(|| {
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                pool.install(|| {
-                    let mut last = Instant::now();
-                    while sim.world.step < target {
-                        sim.step().map_err(|e| UnstableRunError::new_err(e.to_string()))?;
-                        if last.elapsed() >= SIGNAL_POLL {
-                            // Only the main thread sees Ctrl-C; elsewhere this is a no-op.
-                            Python::attach(|py| py.check_signals())?;
-                            last = Instant::now();
+        while self.sim.world.step < target {
+            let sim = &mut self.sim;
+            let pool = &self.pool;
+            let stretch = py.detach(|| {
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    pool.install(|| {
+                        let started = Instant::now();
+                        while sim.world.step < target && started.elapsed() < SIGNAL_POLL {
+                            sim.step()?;
                         }
-                    }
-                    Ok(())
-                })
-            }))
-        });
-        ended.map_err(|panic| {
-            PyRuntimeError::new_err(format!("repose panicked: {}", panic_text(&panic)))
-        })?
+                        Ok(())
+                    })
+                }))
+            });
+            stretch
+                .map_err(|panic| {
+                    PyRuntimeError::new_err(format!("repose panicked: {}", panic_text(&panic)))
+                })?
+                .map_err(|e: repose_dem::health::Instability| {
+                    UnstableRunError::new_err(e.to_string())
+                })?;
+            py.check_signals()?;
+        }
+        Ok(())
     }
 }
 
@@ -250,6 +290,18 @@ impl PySimulation {
     /// The kinetic energy of the particles, translational and rotational [J].
     fn kinetic_energy(&self) -> f64 {
         self.sim.world.kinetic_energy()
+    }
+
+    /// Writes a checkpoint of the state now into `out/checkpoints` (atomically; the newest two
+    /// are kept), in the format of `repose run`'s, and returns its path. `case.resume(out)`
+    /// builds the simulation again at this state, and stepping it on gives the bits of a
+    /// simulation that was never stopped.
+    ///
+    /// Raises `OSError` when it cannot be written.
+    fn checkpoint(&mut self, py: Python<'_>, out: PathBuf) -> PyResult<PathBuf> {
+        let (sim, resolved) = (&mut self.sim, &self.resolved_case);
+        py.detach(|| repose::stepping::write_stepped(&out, resolved, sim))
+            .map_err(|e| PyOSError::new_err(format!("writing a checkpoint into {}: {e}", out.display())))
     }
 
     fn __repr__(&self) -> String {

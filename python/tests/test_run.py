@@ -247,3 +247,52 @@ def test_two_hundred_runs_do_not_grow_the_resident_memory(balls, tmp_path):
         assert result.status == "completed"
     grown = _rss_pages() / after_ten - 1.0
     assert grown < 0.05, f"resident memory grew by {100 * grown:.1f} %"
+
+
+def test_a_checkpoint_of_a_stepped_simulation_resumes_with_the_same_bits(balls, tmp_path):
+    case = repose.Case.from_file(balls)
+    whole = case.build(threads=1)
+    whole.run_until(case.duration)
+    first = case.build(threads=2)
+    first.run_until(case.duration / 2)
+    path = first.checkpoint(tmp_path / "ck")
+    assert path.parent == tmp_path / "ck/checkpoints" and path.exists()
+    for source in (path, tmp_path / "ck"):  # the file, or the folder's newest
+        again = case.resume(source, threads=1)
+        assert again.steps == first.steps and again.time == first.time
+        again.run_until(case.duration)
+        assert again.steps == whole.steps
+        for read in ("positions", "velocities", "angular_velocities", "orientations"):
+            assert getattr(again, read)().tobytes() == getattr(whole, read)().tobytes(), read
+    other = case.copy()
+    other.set("simulation.seed", 5)
+    with pytest.raises(repose.ResumeError, match="case differs"):
+        other.resume(path)
+    with pytest.raises(repose.ResumeError, match="no complete checkpoint"):
+        case.resume(tmp_path)
+    (tmp_path / "junk.ckpt").write_bytes(b"not a checkpoint")
+    with pytest.raises(repose.ResumeError, match="not a repose checkpoint"):
+        case.resume(tmp_path / "junk.ckpt")
+
+
+def test_a_run_s_checkpoint_resumes_as_a_simulation(balls, tmp_path):
+    case = repose.Case.from_file(balls)
+    whole = repose.run(case, out=tmp_path / "whole", threads=1)
+    repose.run(case, out=tmp_path / "split", threads=1, stop_at=case.duration / 2)
+    sim = case.resume(tmp_path / "split", threads=1)
+    sim.run_until(case.duration)
+    assert sim.kinetic_energy() == whole.summary["kinetic_energy"]
+    assert sim.wall_forces()[0].tolist() == whole.summary["walls"][0]["force"]
+
+
+def test_a_rust_panic_becomes_a_python_exception():
+    from repose import _repose
+
+    with pytest.raises(RuntimeError, match="repose panicked: on purpose"):
+        _repose._panic("on purpose")
+    # Outside a run's guard pyo3 turns it into its PanicException (a BaseException).
+    with pytest.raises(BaseException, match="outside") as raised:
+        _repose._panic("outside", guarded=False)
+    assert type(raised.value).__name__ == "PanicException"
+    # The interpreter and the module go on.
+    assert repose.cores() >= 1

@@ -36,5 +36,6 @@ pub mod frames;
 pub mod measurements;
 pub mod output;
 pub mod run;
+pub mod stepping;
 pub mod study;
 pub mod summary;
