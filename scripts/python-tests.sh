@@ -1,15 +1,20 @@
 #!/usr/bin/env bash
-# The Python package's tests: builds the wheel with maturin (profile `wheel`: the release
-# profile's code with a faster link), installs it into a fresh virtual environment and runs
-# python/tests with pytest, against the `repose` command line of the same source (built here in
-# the dev profile, which `cargo test` builds anyway).
+# The Python package's tests: builds the wheel with maturin, installs it into a fresh virtual
+# environment and runs python/tests with pytest, against the `repose` command line of the same
+# source (built here in the dev profile, which `cargo test` builds anyway).
 #
 #   scripts/python-tests.sh              # everything
 #   scripts/python-tests.sh -k stepping  # pytest's arguments after the script's name
 #
 # REPOSE_PY_VENV: where the virtual environment goes [default: target/python-venv], made anew;
 # REPOSE_PY_TOOLS: a virtual environment with maturin, reused between calls
-# [default: target/python-tools].
+# [default: target/python-tools];
+# REPOSE_PY_PROFILE: the cargo profile of the wheel [default: dev, whose dependencies, repose's
+# crates among them, are built with opt-level 2: the tests' cases are tiny, and the release
+# profile's link-time optimisation would take most of CI's time];
+# REPOSE_BIN: the `repose` command to compare with [default: built here].
+# CARGO_TARGET_DIR [default: target/]: shared with the workspace's own builds, whose
+# dependencies the extension reuses.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
@@ -22,18 +27,21 @@ echo "== python: formatting and lints of the extension crate"
 cargo fmt --manifest-path python/Cargo.toml -- --check
 cargo clippy --manifest-path python/Cargo.toml --all-targets --locked -- -D warnings
 
-echo "== python: the repose command line to compare with"
-cargo build -p repose --bin repose --locked
-export REPOSE_BIN="$CARGO_TARGET_DIR/debug/repose"
+if [ -z "${REPOSE_BIN:-}" ]; then
+  echo "== python: the repose command line to compare with"
+  cargo build -p repose --bin repose --locked
+  export REPOSE_BIN="$CARGO_TARGET_DIR/debug/repose"
+fi
+profile="${REPOSE_PY_PROFILE:-dev}"
 
-echo "== python: maturin build --profile wheel"
+echo "== python: maturin build --profile $profile"
 if [ ! -x "$tools/bin/maturin" ]; then
   "$python" -m venv "$tools"
   "$tools/bin/pip" install --quiet "maturin>=1.16,<1.17"
 fi
 rm -rf "$CARGO_TARGET_DIR/wheels"
 started=$(date +%s)
-"$tools/bin/maturin" build --manifest-path python/Cargo.toml --profile wheel --locked \
+"$tools/bin/maturin" build --manifest-path python/Cargo.toml --profile "$profile" --locked \
   --interpreter "$python" --out "$CARGO_TARGET_DIR/wheels"
 echo "wheel built in $(( $(date +%s) - started )) s"
 

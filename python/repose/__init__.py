@@ -69,8 +69,9 @@ def run(
     export_geometry: bool = False,
     allow_other_build: bool = False,
 ) -> Result:
-    """Runs `case` (a `Case`, or the path of a case file) as `repose run` does and returns its
-    `Result`.
+    """Runs `case` (a `Case`, or the path of a case file) as `repose run` does, writing the same
+    files (`summary.json`, `states.csv`, ...) with the same bits, and returns its `Result`: the
+    summary as a dict, the output folder and the pictures.
 
     - `out`: the output folder (default: beside the case file, `<name>.out`, as `repose run`).
     - `threads`: worker threads (default: all cores); the results are the same for any count.

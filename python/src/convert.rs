@@ -31,7 +31,10 @@ pub fn to_toml(value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
         let mut table = toml::Table::new();
         for (k, v) in dict.iter() {
             let key: String = k.extract().map_err(|_| {
-                PyTypeError::new_err(format!("a table's keys are strings, not {}", k.repr().map_or_else(|_| "?".into(), |r| r.to_string())))
+                PyTypeError::new_err(format!(
+                    "a table's keys are strings, not {}",
+                    k.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+                ))
             })?;
             table.insert(key, to_toml(&v)?);
         }

@@ -19,7 +19,10 @@ fn _repose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CaseError", py.get_type::<errors::CaseError>())?;
     m.add("StudyError", py.get_type::<errors::StudyError>())?;
     m.add("ResumeError", py.get_type::<errors::ResumeError>())?;
-    m.add("UnstableRunError", py.get_type::<errors::UnstableRunError>())?;
+    m.add(
+        "UnstableRunError",
+        py.get_type::<errors::UnstableRunError>(),
+    )?;
     m.add_class::<errors::Problem>()?;
     m.add_class::<case::PyCase>()?;
     m.add_class::<sim::PySimulation>()?;

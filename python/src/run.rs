@@ -2,8 +2,8 @@
 //! checkpoint and `KeyboardInterrupt`.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
 use std::time::Duration;
 
 use pyo3::exceptions::{PyRuntimeError, PyUserWarning, PyValueError};
@@ -53,24 +53,38 @@ pub fn with_interrupt<T: Send>(
     work: impl FnOnce() -> T + Send,
 ) -> (T, Option<PyErr>) {
     let mut keyboard = None;
+    // Set when the work is over (Condvar and Mutex, unlike a channel's receiver, can be waited
+    // on from the thread that holds no GIL).
+    let done = (Mutex::new(false), Condvar::new());
     let result = std::thread::scope(|scope| {
-        let (done, finished) = std::sync::mpsc::channel();
-        let worker = scope.spawn(move || {
-            let r = work();
-            // The waiting thread may have stopped listening only if it panicked.
-            let _ = done.send(());
-            r
+        let worker = scope.spawn(|| {
+            // Marks the work over however it ends, a panic included.
+            struct Over<'a>(&'a (Mutex<bool>, Condvar));
+            impl Drop for Over<'_> {
+                fn drop(&mut self) {
+                    let (lock, cvar) = self.0;
+                    *lock.lock().unwrap_or_else(|e| e.into_inner()) = true;
+                    cvar.notify_all();
+                }
+            }
+            let _over = Over(&done);
+            work()
         });
         loop {
-            let over = py.detach(|| finished.recv_timeout(SIGNAL_POLL));
-            match over {
-                Ok(()) | Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
-                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
-                    if let Err(e) = py.check_signals() {
-                        interrupt.store(SIGINT, Ordering::Relaxed);
-                        keyboard.get_or_insert(e);
-                    }
-                }
+            let over = py.detach(|| {
+                let (lock, cvar) = &done;
+                let guard = lock.lock().unwrap_or_else(|e| e.into_inner());
+                let (guard, _) = cvar
+                    .wait_timeout_while(guard, SIGNAL_POLL, |over| !*over)
+                    .unwrap_or_else(|e| e.into_inner());
+                *guard
+            });
+            if over {
+                break;
+            }
+            if let Err(e) = py.check_signals() {
+                interrupt.store(SIGINT, Ordering::Relaxed);
+                keyboard.get_or_insert(e);
             }
         }
         py.detach(|| worker.join())
@@ -125,7 +139,9 @@ pub fn run_case<'py>(
         }))
     });
     let outcome = outcome
-        .map_err(|panic| PyRuntimeError::new_err(format!("repose panicked: {}", panic_text(&panic))))?
+        .map_err(|panic| {
+            PyRuntimeError::new_err(format!("repose panicked: {}", panic_text(&panic)))
+        })?
         .map_err(|e| run_error(&e))?;
     if let Some(e) = keyboard {
         return Err(e);
@@ -160,5 +176,7 @@ pub fn _panic(py: Python<'_>, message: &str, guarded: bool) -> PyResult<()> {
     let (outcome, _) = with_interrupt(py, &interrupt, || {
         std::panic::catch_unwind(|| -> () { panic!("{message}") })
     });
-    outcome.map_err(|panic| PyRuntimeError::new_err(format!("repose panicked: {}", panic_text(&panic))))
+    outcome.map_err(|panic| {
+        PyRuntimeError::new_err(format!("repose panicked: {}", panic_text(&panic)))
+    })
 }

@@ -284,7 +284,12 @@ impl PySimulation {
     /// The walls' names, in the order of `wall_forces()`.
     #[getter]
     fn wall_names(&self) -> Vec<String> {
-        self.sim.world.walls.iter().map(|w| w.name.clone()).collect()
+        self.sim
+            .world
+            .walls
+            .iter()
+            .map(|w| w.name.clone())
+            .collect()
     }
 
     /// The kinetic energy of the particles, translational and rotational [J].
@@ -301,7 +306,9 @@ impl PySimulation {
     fn checkpoint(&mut self, py: Python<'_>, out: PathBuf) -> PyResult<PathBuf> {
         let (sim, resolved) = (&mut self.sim, &self.resolved_case);
         py.detach(|| repose::stepping::write_stepped(&out, resolved, sim))
-            .map_err(|e| PyOSError::new_err(format!("writing a checkpoint into {}: {e}", out.display())))
+            .map_err(|e| {
+                PyOSError::new_err(format!("writing a checkpoint into {}: {e}", out.display()))
+            })
     }
 
     fn __repr__(&self) -> String {

@@ -1,6 +1,7 @@
 """Cases from Python: reading, checking, setting values at key paths, and CaseError."""
 
 import copy
+import re
 from pathlib import Path
 
 import pytest
@@ -22,7 +23,9 @@ def test_check_gives_the_numbers_and_the_report_of_repose_check(cli, balls):
     facts = case.check()
     out = cli("check", balls)
     assert out.returncode == 0, out.stderr
-    assert out.stdout == facts["report"] + f"ok: {balls} can run\n"
+    # The memory available changes from one moment to the next.
+    avail = re.compile(r"[0-9.]+ MB avail")
+    assert avail.sub("", out.stdout) == avail.sub("", facts["report"] + f"ok: {balls} can run\n")
     assert facts["particles"] == 3 and facts["spheres"] == 3 and facts["walls"] == 1
     assert facts["time_step"] == case.time_step
     assert facts["steps"] > 0 and facts["memory_bytes"] > 0

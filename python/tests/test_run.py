@@ -137,7 +137,7 @@ def test_ctrl_c_stops_stepping_between_two_steps(balls):
 def test_a_run_releases_the_gil(balls, tmp_path):
     """Another Python thread goes on while a run runs."""
     case = repose.Case.from_file(balls)
-    case.set("simulation.duration", 0.3)
+    case.set("simulation.duration", 2.0)
     counts = []
     stop = threading.Event()
 
@@ -182,13 +182,19 @@ def test_runs_in_threads_each_give_the_bits_of_a_run_alone(balls, tmp_path):
 
 def test_an_unstable_run_raises_with_its_result(balls, tmp_path):
     case = repose.Case.from_file(balls)
-    # A ball thrown into the plate far faster than the time step can follow.
-    case.set("particles[0].velocity", [0.0, 0.0, -2000.0])
+    # A ball thrown into the plate faster than the time step can follow (at 2000 m/s it would
+    # pass the plate between two steps).
+    case.set("particles[0].velocity", [0.0, 0.0, -50.0])
     with pytest.raises(repose.UnstableRunError) as raised:
         repose.run(case, out=tmp_path / "out", threads=1)
     result = raised.value.result
-    assert result.status.startswith("unstable")
+    assert result.status.startswith("unstable") and "overlap with wall 'plate'" in result.status
     assert json.loads((tmp_path / "out/summary.json").read_text())["status"] == result.status
+    # Stepped, the same case raises the same error at the step that failed.
+    sim = case.build(threads=1)
+    with pytest.raises(repose.UnstableRunError, match="overlap with wall 'plate'"):
+        sim.run_until(case.duration)
+    assert sim.steps == result.summary["steps"]
 
 
 def test_bad_arguments_raise_python_exceptions(balls, tmp_path):
