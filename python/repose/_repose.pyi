@@ -47,6 +47,9 @@ class Problem:
     def hint(self) -> Optional[str]: ...
     @property
     def kind(self) -> str: ...
+    @property
+    def text(self) -> str:
+        """The problem as one line, as the command line prints it (also `str(problem)`)."""
 
 class Case:
     """A case ready to run, read and checked as `repose check` reads it."""

@@ -52,8 +52,8 @@ pub struct Problem {
     pub hint: Option<String>,
     /// The kind of problem (`UnknownKey`, `OutOfRange`, ...).
     pub kind: String,
-    /// The problem as one line, as the command line prints it.
-    text: String,
+    /// The problem as one line, as the command line prints it (also `str(problem)`).
+    pub text: String,
 }
 
 #[pymethods]

@@ -102,3 +102,22 @@ def test_help_shows_the_docstrings():
     assert "summary.json" in repose.run.__doc__
     assert Path(repose.__file__).with_name("py.typed").exists()
     assert Path(repose.__file__).with_name("_repose.pyi").exists()
+
+
+def test_the_stub_names_what_the_module_has():
+    """_repose.pyi names every public class, function and method of the extension, and nothing
+    it lacks."""
+    import ast
+
+    from repose import _repose
+
+    stub = ast.parse(Path(_repose.__file__).with_name("_repose.pyi").read_text())
+    top = {n.name for n in stub.body if isinstance(n, (ast.ClassDef, ast.FunctionDef))}
+    top |= {n.target.id for n in stub.body if isinstance(n, ast.AnnAssign)}
+    public = {n for n in dir(_repose) if not n.startswith("_")} | {"__version__"}
+    assert top == public
+    for cls in stub.body:
+        if isinstance(cls, ast.ClassDef) and cls.name in ("Case", "Simulation", "Problem"):
+            stubbed = {n.name for n in cls.body if isinstance(n, ast.FunctionDef)}
+            real = {n for n in dir(getattr(_repose, cls.name)) if not n.startswith("_")}
+            assert stubbed - {"__copy__", "__deepcopy__"} == real, cls.name
