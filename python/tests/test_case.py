@@ -40,6 +40,16 @@ def test_from_toml_reads_relative_files_from_base_dir(tmp_path):
     assert case.check()["particles"] == 3
 
 
+def test_a_case_given_as_text_names_its_problems_with_line_and_column():
+    text = (CASES / "balls.toml").read_text().replace("seed = 1", "seed = 1\nsed = 2")
+    with pytest.raises(repose.CaseError) as raised:
+        repose.Case.from_toml(text, name="inline")
+    (p,) = raised.value.problems
+    assert (p.file, p.line, p.column, p.key, p.kind) == ("inline", 9, 1, "simulation.sed", "UnknownKey")
+    assert "did you mean `seed`?" in p.message and "duration" in p.hint
+    assert str(raised.value) == f"inline:9:1: simulation.sed: {p.message}; hint: {p.hint}"
+
+
 @pytest.mark.parametrize("fixture", BAD, ids=lambda p: p.name)
 def test_every_bad_fixture_raises_case_error_with_the_cli_s_words(cli, fixture):
     """Each bad-input fixture of the case crate: CaseError, whose text is what `repose check`
