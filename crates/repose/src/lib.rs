@@ -35,10 +35,12 @@ pub mod console;
 
 pub mod check;
 pub mod checkpoint;
+pub mod facts;
 pub mod frames;
 pub mod lock;
 pub mod measurements;
 pub mod output;
 pub mod run;
+pub mod stepping;
 pub mod study;
 pub mod summary;
