@@ -29,6 +29,8 @@ pub struct PySimulation {
     name: String,
     /// The case's `case.resolved.toml`, which its checkpoints carry.
     resolved_case: String,
+    /// What the case's meshes and particle files held, recorded in its checkpoints.
+    inputs: std::collections::BTreeMap<String, repose_case::files::Fingerprint>,
 }
 
 /// Rows of three of `values`, as an `(n, 3)` float64 array.
@@ -94,6 +96,7 @@ impl PySimulation {
             pool,
             name: case.name.clone(),
             resolved_case: case.resolved_toml.clone(),
+            inputs: repose::stepping::input_fingerprints(case),
         }
     }
 
@@ -304,8 +307,8 @@ impl PySimulation {
     ///
     /// Raises `OSError` when it cannot be written.
     fn checkpoint(&mut self, py: Python<'_>, out: PathBuf) -> PyResult<PathBuf> {
-        let (sim, resolved) = (&mut self.sim, &self.resolved_case);
-        py.detach(|| repose::stepping::write_stepped(&out, resolved, sim))
+        let (sim, resolved, inputs) = (&mut self.sim, &self.resolved_case, &self.inputs);
+        py.detach(|| repose::stepping::write_stepped(&out, resolved, inputs, sim))
             .map_err(|e| {
                 PyOSError::new_err(format!("writing a checkpoint into {}: {e}", out.display()))
             })

@@ -3,9 +3,11 @@
 //! writes one, [`resume_stepped`] builds the case's simulation again at its state, with the
 //! same bits as a simulation that was never stopped.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use repose_case::Case;
+use repose_case::files::Fingerprint;
 use repose_dem::stepper::Simulation;
 
 use crate::checkpoint::{self, Header};
@@ -17,20 +19,32 @@ fn stepped_state() -> serde_json::Value {
     serde_json::json!({ "stepped": true })
 }
 
+/// What each file `case` read held (its meshes and particle files), as a checkpoint records it.
+#[must_use]
+pub fn input_fingerprints(case: &Case) -> BTreeMap<String, Fingerprint> {
+    case.inputs
+        .iter()
+        .map(|(name, f)| (name.clone(), f.fingerprint.clone()))
+        .collect()
+}
+
 /// Writes a checkpoint of `sim`, stepped from the case whose `case.resolved.toml` is
-/// `resolved_case` ([`Case::resolved_toml`]), into `out_dir/checkpoints` (atomically, keeping
-/// the newest [`checkpoint::KEEP`]); returns its path.
+/// `resolved_case` ([`Case::resolved_toml`]) and whose files held `inputs`
+/// ([`input_fingerprints`]), into `out_dir/checkpoints` (atomically, keeping the newest
+/// [`checkpoint::KEEP`]); returns its path.
 ///
 /// # Errors
 /// I/O errors.
 pub fn write_stepped(
     out_dir: &Path,
     resolved_case: &str,
+    inputs: &BTreeMap<String, Fingerprint>,
     sim: &mut Simulation,
 ) -> std::io::Result<PathBuf> {
     let header = Header {
         build: crate::VERSION.to_string(),
         case: resolved_case.to_string(),
+        inputs: inputs.clone(),
         time: sim.world.time,
         step: sim.world.step,
         run: stepped_state(),
@@ -45,7 +59,8 @@ pub fn write_stepped(
 ///
 /// # Errors
 /// [`ResumeRefused`], in the words of `repose run --resume`: no checkpoint, a damaged one, one of
-/// another case, or of another build unless `allow_other_build`.
+/// another case, one whose meshes or particle files have changed since, or of another build
+/// unless `allow_other_build`.
 pub fn resume_stepped(
     case: &Case,
     path: &Path,
@@ -67,6 +82,15 @@ pub fn resume_stepped(
         return Err(ResumeRefused(format!(
             "the case differs from the one checkpoint {} was written for; resume with the same \
              case",
+            file.display()
+        )));
+    }
+    let changed = crate::run::changed_inputs(case, &ck.header.inputs);
+    if !changed.is_empty() {
+        return Err(ResumeRefused(format!(
+            "{} since checkpoint {} was written: the simulation would go on with other geometry \
+             or particles than it started with; put the file(s) back as they were to resume",
+            changed.join("; "),
             file.display()
         )));
     }

@@ -24,6 +24,7 @@ use repose_dem::health::Instability;
 pub use driver::model_summary;
 pub use execute::execute;
 pub use outputs::export_geometry;
+pub(crate) use state::changed_inputs;
 
 use crate::summary::Summary;
 

@@ -38,7 +38,7 @@ pub(super) struct RunState {
 
 /// The files the case reads whose content is not what `saved` (a checkpoint's fingerprints)
 /// says, each in words naming the file.
-pub(super) fn changed_inputs(case: &Case, saved: &BTreeMap<String, Fingerprint>) -> Vec<String> {
+pub(crate) fn changed_inputs(case: &Case, saved: &BTreeMap<String, Fingerprint>) -> Vec<String> {
     let mut out = Vec::new();
     let short = |f: &Fingerprint| {
         format!(
