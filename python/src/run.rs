@@ -131,6 +131,13 @@ pub fn run_case<'py>(
         allow_other_build,
         stop_at,
         interrupt: Some(Arc::clone(&interrupt)),
+        // The case file, when the case was read from one: no output may overwrite it.
+        inputs: case
+            .path
+            .iter()
+            .map(|p| ("the case file".to_string(), p.clone()))
+            .collect(),
+        ..repose::run::RunOptions::default()
     };
     let built = case.case.clone();
     let (outcome, keyboard) = with_interrupt(py, &interrupt, || {

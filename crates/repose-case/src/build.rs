@@ -26,10 +26,10 @@ use repose_dem::walls::{Cone, Cylinder, Disk, Plane, Side, WallGeometry, WallRot
 use repose_dem::world::{BodyState, ContactMass, Removal, Wall, World};
 
 use crate::csv::{CsvSphere, read_particle_file_fingerprinted};
-use crate::files::InputFile;
 use crate::document::{index, join};
 use crate::errors::{CaseError, ErrorKind};
 use crate::experiment::{ExpandInputs, Experiment};
+use crate::files::InputFile;
 use crate::read::Partial;
 use crate::schema::{
     Base, CaseFile, Contact, ContactMassChoice, CylinderBase, DEFAULT_BORDER_HEIGHT, MixSpec,
@@ -650,11 +650,13 @@ pub(crate) fn build(
         resolved_files.push(path.display().to_string());
         match read_particle_file_fingerprinted(&path, &key) {
             Ok((spheres, fingerprint)) => {
-                input_files.entry(f.file.clone()).or_insert_with(|| InputFile {
-                    key: key.clone(),
-                    path: path.clone(),
-                    fingerprint,
-                });
+                input_files
+                    .entry(f.file.clone())
+                    .or_insert_with(|| InputFile {
+                        key: key.clone(),
+                        path: path.clone(),
+                        fingerprint,
+                    });
                 if let Some(&m) = material_id.get(f.material.as_str()) {
                     csv_sources.extend(std::iter::repeat_n(
                         (key.clone(), path.display().to_string()),

@@ -136,9 +136,15 @@ pub fn parse(text: &str, base_dir: &Path, name: &str) -> Result<Case, CaseErrors
 fn study_file(doc: &document::Document<'_>) -> Option<CaseError> {
     let root = doc.root();
     let has = |k: &str| root.get(k).is_some();
-    if ["simulation", "materials", "particles", "particle_files", "experiment"]
-        .iter()
-        .any(|k| has(k))
+    if [
+        "simulation",
+        "materials",
+        "particles",
+        "particle_files",
+        "experiment",
+    ]
+    .iter()
+    .any(|k| has(k))
     {
         return None;
     }

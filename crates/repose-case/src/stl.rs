@@ -66,10 +66,7 @@ pub fn load_stl(path: &Path, scale: f64) -> Result<TriMesh, StlError> {
 ///
 /// # Errors
 /// A [`StlError`] naming `path`.
-pub fn load_stl_fingerprinted(
-    path: &Path,
-    scale: f64,
-) -> Result<(TriMesh, Fingerprint), StlError> {
+pub fn load_stl_fingerprinted(path: &Path, scale: f64) -> Result<(TriMesh, Fingerprint), StlError> {
     let path_buf = || path.to_path_buf();
     if !(scale.is_finite() && scale > 0.0) {
         return Err(StlError::BadScale {

@@ -663,6 +663,22 @@ pub fn from_si3<K: Kind>(v: glam::DVec3) -> [Quantity<K>; 3] {
     [Quantity::new(v.x), Quantity::new(v.y), Quantity::new(v.z)]
 }
 
+/// A value as a case file would write it, to six significant digits: `0.9` for what arithmetic
+/// made 0.8999999999999999, `2000`, `1.5e-7` (no run of zeros for a very small or large value).
+/// `repose check` prints its numbers so.
+#[must_use]
+pub fn rounded(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let r: f64 = format!("{x:.5e}").parse().unwrap_or(x);
+    if (1e-4..1e7).contains(&r.abs()) {
+        format!("{r}")
+    } else {
+        format!("{r:e}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -208,18 +208,10 @@ pub fn report(case: &Case) -> String {
     out
 }
 
-/// A value as the case would write it, to six significant digits: `0.9` for what arithmetic
-/// made 0.8999999999999999, `2000`, `1.5e-7` (no run of zeros for a very small or large value).
+/// A value as the case would write it, to six significant digits
+/// ([`repose_case::units::rounded`]).
 pub fn num(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    let rounded: f64 = format!("{x:.5e}").parse().unwrap_or(x);
-    if (1e-4..1e7).contains(&rounded.abs()) {
-        format!("{rounded}")
-    } else {
-        format!("{rounded:e}")
-    }
+    repose_case::units::rounded(x)
 }
 
 fn vector(v: DVec3) -> String {

@@ -34,8 +34,8 @@ use std::path::{Path, PathBuf};
 use bytemuck::Pod;
 use rand_pcg::Pcg64;
 use repose_case::confined;
-use repose_dem::state::{StateError, StateVisitor};
 use repose_case::files::{Fingerprint, bytes as byte_words};
+use repose_dem::state::{StateError, StateVisitor};
 use repose_dem::stepper::Simulation;
 use serde::{Deserialize, Serialize};
 
@@ -277,8 +277,7 @@ pub fn write(out_dir: &Path, header: &Header, sim: &mut Simulation) -> std::io::
 /// in it, and is read whole), or [`repose_case::memory::FALLBACK_LIMIT_BYTES`] where that cannot
 /// be read.
 pub fn max_bytes() -> u64 {
-    repose_case::memory::available()
-        .map_or(repose_case::memory::FALLBACK_LIMIT_BYTES, |a| a.bytes)
+    repose_case::memory::available().map_or(repose_case::memory::FALLBACK_LIMIT_BYTES, |a| a.bytes)
 }
 
 /// The bytes of the file at `path` if it is a regular file of at most `cap` bytes: a symbolic
@@ -317,7 +316,9 @@ fn read_regular(path: &Path, cap: u64) -> Result<Vec<u8>, String> {
         .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
         .open(path)
         .map_err(|e| format!("cannot read it: {e}"))?;
-    let meta = file.metadata().map_err(|e| format!("cannot read it: {e}"))?;
+    let meta = file
+        .metadata()
+        .map_err(|e| format!("cannot read it: {e}"))?;
     if !meta.file_type().is_file() {
         return Err(not_regular(meta.file_type()));
     }

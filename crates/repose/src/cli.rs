@@ -118,7 +118,8 @@ pub struct RunArgs {
     /// Write the walls as STL and VTK into the output folder before running.
     #[arg(long)]
     pub export_geometry: bool,
-    /// No progress bar and no report on standard output (errors still go to standard error).
+    /// No progress bar, no report on standard output and no warnings (they are in summary.json;
+    /// errors still go to standard error).
     #[arg(long, short)]
     pub quiet: bool,
     /// Continue from the newest complete checkpoint in the output folder (same case, same

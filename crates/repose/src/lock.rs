@@ -164,7 +164,9 @@ impl FolderLock {
                      folder would mix or delete each other's outputs",
                     out_dir.display()
                 ),
-                hint: format!("wait for it to end, stop it, or give this {what} another --out folder"),
+                hint: format!(
+                    "wait for it to end, stop it, or give this {what} another --out folder"
+                ),
             });
         }
         let taken_over = match &previous {
@@ -255,9 +257,7 @@ mod tests {
         assert!(first.taken_over.is_none());
         // flock locks belong to the open file description: a second open in this process is
         // refused as another process would be.
-        let e = FolderLock::acquire(&dir, "sweep")
-            .unwrap_err()
-            .to_string();
+        let e = FolderLock::acquire(&dir, "sweep").unwrap_err().to_string();
         assert!(
             e.contains(&format!("process {}", std::process::id())),
             "{e}"
@@ -283,9 +283,7 @@ mod tests {
         let other =
             serde_json::json!({"pid": 12, "host": "elsewhere", "started": "x", "command": "sweep"});
         std::fs::write(dir.join(LOCK_FILE), other.to_string()).unwrap();
-        let e = FolderLock::acquire(&dir, "sweep")
-            .unwrap_err()
-            .to_string();
+        let e = FolderLock::acquire(&dir, "sweep").unwrap_err().to_string();
         assert!(e.contains("another host") && e.contains("elsewhere"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
     }

@@ -123,6 +123,7 @@ fn run_case(args: &cli::RunArgs, out: &mut Stdout) -> io::Result<ExitCode> {
         stop_at: args.stop_at,
         interrupt,
         inputs: vec![("the case file".into(), args.case.clone())],
+        warn: !args.quiet,
     };
     // The experiment, to say its result in words after the run (`execute` takes the case).
     let experiment = case.experiment.clone();
@@ -267,13 +268,14 @@ fn run_study(args: &cli::StudyArgs, mode: study::Mode, out: &mut Stdout) -> io::
             eprintln!("error: --jobs must be at least 1");
             return Ok(ExitCode::from(EXIT_BAD_INPUT));
         }
-        let scheduler = match scheduler_of(args, &study::slurm::Scheduler::Local, &Default::default()) {
-            Ok(sc) => sc,
-            Err(message) => {
-                eprintln!("error: {message}");
-                return Ok(ExitCode::from(EXIT_BAD_INPUT));
-            }
-        };
+        let scheduler =
+            match scheduler_of(args, &study::slurm::Scheduler::Local, &Default::default()) {
+                Ok(sc) => sc,
+                Err(message) => {
+                    eprintln!("error: {message}");
+                    return Ok(ExitCode::from(EXIT_BAD_INPUT));
+                }
+            };
         let opts = study::StudyOptions {
             out_dir: args.out.clone(),
             jobs: args.jobs,
@@ -375,7 +377,11 @@ fn report_sweep(
     for st in &outcome.stats {
         print_point(out, st, s.alpha)?;
     }
-    writeln!(out, "report: {}", outcome.out_dir.join("report.html").display())
+    writeln!(
+        out,
+        "report: {}",
+        outcome.out_dir.join("report.html").display()
+    )
 }
 
 /// The lines of a finished calibration, and its exit code (1 when there is no estimate).
@@ -436,7 +442,11 @@ fn report_calibration(
         }
     };
     writeln!(out, "simulations: {}", outcome.simulations())?;
-    writeln!(out, "report: {}", outcome.out_dir.join("report.html").display())?;
+    writeln!(
+        out,
+        "report: {}",
+        outcome.out_dir.join("report.html").display()
+    )?;
     Ok(code)
 }
 
@@ -479,7 +489,10 @@ fn scheduler_of(
         ("--time-limit", args.time_limit.as_deref()),
         ("--memory", args.memory.as_deref()),
     ];
-    let args_texts = args.sbatch_args.iter().map(|a| ("--sbatch-arg", Some(a.as_str())));
+    let args_texts = args
+        .sbatch_args
+        .iter()
+        .map(|a| ("--sbatch-arg", Some(a.as_str())));
     for (key, value) in texts.into_iter().chain(args_texts) {
         if let Some(words) = value.and_then(control_words) {
             return Err(format!("{key}: {words}"));
@@ -531,11 +544,7 @@ fn scheduler_of(
 }
 
 /// One point in a line: values, n, mean ± SD, and the p-values against the experiment.
-fn print_point(
-    out: &mut Stdout,
-    st: &study::analysis::PointStats,
-    alpha: f64,
-) -> io::Result<()> {
+fn print_point(out: &mut Stdout, st: &study::analysis::PointStats, alpha: f64) -> io::Result<()> {
     let stats = match (&st.sample, st.mean) {
         (Some(sm), _) => format!("n = {}, {} ± {}", sm.n, sig(sm.mean), sig(sm.sd)),
         (None, Some(m)) => format!("n = 1, {}", sig(m)),

@@ -199,7 +199,7 @@ fn bad_files_exit_2_naming_the_key() {
         ),
         (
             format!("budget = 5\n{target}tolerance = 1e-6"),
-            "calibration: a budget of 5 simulations",
+            "calibration.budget: a budget of 5 simulations",
         ),
         (
             format!(
@@ -288,7 +288,10 @@ fn files_that_calibrate_something_else_are_refused_before_any_run() {
         ),
         (
             "budget = 30".into(),
-            E.replace("path = \"interactions[glass,steel].restitution\"", "path = []"),
+            E.replace(
+                "path = \"interactions[glass,steel].restitution\"",
+                "path = []",
+            ),
             "calibration.parameters[0].path",
         ),
         (
@@ -357,8 +360,18 @@ fn settings_out_of_range_are_named_with_their_own_hint() {
         })
         .collect();
     let cases = [
-        ("budget = 30\nparticles = 1000000000000", E.to_string(), "calibration.particles", "10000"),
-        ("budget = 30\nbatch = 0", E.to_string(), "calibration.batch", "at least one"),
+        (
+            "budget = 30\nparticles = 1000000000000",
+            E.to_string(),
+            "calibration.particles",
+            "10000",
+        ),
+        (
+            "budget = 30\nbatch = 0",
+            E.to_string(),
+            "calibration.batch",
+            "at least one",
+        ),
         ("budget = 300", seven, "calibration.parameters", "at most 6"),
     ];
     for (extra, parameters, key, words) in &cases {
@@ -366,7 +379,10 @@ fn settings_out_of_range_are_named_with_their_own_hint() {
         let (o, ran) = calibrate_in(&dir, &file);
         let t = text(&o);
         assert_eq!(o.status.code(), Some(2), "{key}: {t}");
-        assert!(t.contains(&format!("{key}: ")) && t.contains(words), "{key}: {t}");
+        assert!(
+            t.contains(&format!("{key}: ")) && t.contains(words),
+            "{key}: {t}"
+        );
         assert!(!t.contains("raise budget"), "{key}: {t}");
         assert!(!ran);
     }
@@ -382,7 +398,11 @@ fn settings_out_of_range_are_named_with_their_own_hint() {
     assert!(t.contains("method = \"bayesian\""), "{t}");
     assert!(!t.contains("unknown field `batch`"), "{t}");
     // A seed of 2⁶⁴ − 1.
-    let file = bayes_file(&dir, "budget = 30\nbatch = 2\nseed = 18446744073709551615", E);
+    let file = bayes_file(
+        &dir,
+        "budget = 30\nbatch = 2\nseed = 18446744073709551615",
+        E,
+    );
     let (o, _) = calibrate_in(&dir, &file);
     let t = text(&o);
     assert_eq!(o.status.code(), Some(2), "{t}");
@@ -445,7 +465,12 @@ fn sigterm_during_sampling_stops_the_calibration_at_once() {
     assert_eq!(runs.lines().count(), 4, "{runs}");
     // The same command goes on without running the design again (only its dry run here: the
     // plan says the three runs are done).
-    let o = repose(&["calibrate", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--dry-run"]);
+    let o = repose(&[
+        "calibrate",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--dry-run",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
 }
-

@@ -17,7 +17,12 @@ use support::temp;
 fn user_git(dir: &Path, args: &[&str]) {
     let o = Command::new("git")
         .args(["-c", "user.name=t", "-c", "user.email=t@example.org"])
-        .args(["-c", "commit.gpgsign=false", "-c", "init.defaultBranch=main"])
+        .args([
+            "-c",
+            "commit.gpgsign=false",
+            "-c",
+            "init.defaultBranch=main",
+        ])
         .args(args)
         .current_dir(dir)
         .output()
@@ -101,7 +106,12 @@ fn the_build_reruns_when_the_commit_changes_not_when_git_status_runs() {
         std::fs::write(root.join("crates/a.rs"), "fn b() {}\n").unwrap();
         user_git(root, &["commit", "-q", "-am", "two"]);
         let after_commit = seen(&git::commit_files(root));
-        assert_ne!(after_commit, before, "{}: a commit went unseen", root.display());
+        assert_ne!(
+            after_commit,
+            before,
+            "{}: a commit went unseen",
+            root.display()
+        );
         // So does a reset to the commit before.
         user_git(root, &["reset", "-q", "--hard", "HEAD~1"]);
         assert_ne!(
@@ -114,6 +124,10 @@ fn the_build_reruns_when_the_commit_changes_not_when_git_status_runs() {
     // A checkout of another branch in the repository.
     let before = seen(&git::commit_files(&repo));
     user_git(&repo, &["checkout", "-q", "-b", "third"]);
-    assert_ne!(seen(&git::commit_files(&repo)), before, "a checkout went unseen");
+    assert_ne!(
+        seen(&git::commit_files(&repo)),
+        before,
+        "a checkout went unseen"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

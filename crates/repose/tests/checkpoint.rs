@@ -587,7 +587,6 @@ fn another_build_is_refused_unless_allowed() {
         o,
         "--resume",
         "--allow-other-build",
-        "-q",
     ]);
     assert_eq!(allowed.status.code(), Some(0), "{}", text(&allowed));
     assert!(
@@ -647,6 +646,7 @@ fn a_fresh_run_removes_the_previous_runs_outputs_and_nothing_else() {
     assert_eq!(
         left,
         [
+            ".lock",
             "case.resolved.toml",
             "frames/mine.txt",
             "notes.csv",
@@ -777,7 +777,13 @@ fn floor_stl(z: f64) -> String {
 
 /// `repose run CASE --out OUT` with `extra`, as the command line runs it.
 fn run_cli(case: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    let mut args = vec!["run", case.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"];
+    let mut args = vec![
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ];
     args.extend_from_slice(extra);
     repose(&args)
 }
@@ -798,11 +804,22 @@ fn a_mesh_or_particle_file_changed_between_stop_and_resume_is_refused() {
     let o = run_cli(&case, &whole, &[]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let inputs = &json(&whole.join("summary.json"))["inputs"];
-    assert_eq!(inputs["floor.stl"]["bytes"], floor.len() as u64, "{inputs:#}");
-    assert_eq!(inputs["balls.csv"]["bytes"], balls.len() as u64, "{inputs:#}");
+    assert_eq!(
+        inputs["floor.stl"]["bytes"],
+        floor.len() as u64,
+        "{inputs:#}"
+    );
+    assert_eq!(
+        inputs["balls.csv"]["bytes"],
+        balls.len() as u64,
+        "{inputs:#}"
+    );
     for f in ["floor.stl", "balls.csv"] {
         let sha = inputs[f]["sha256"].as_str().unwrap();
-        assert!(sha.len() == 64 && sha.bytes().all(|b| b.is_ascii_hexdigit()), "{sha}");
+        assert!(
+            sha.len() == 64 && sha.bytes().all(|b| b.is_ascii_hexdigit()),
+            "{sha}"
+        );
     }
 
     let out = dir.join("out");
@@ -823,7 +840,11 @@ fn a_mesh_or_particle_file_changed_between_stop_and_resume_is_refused() {
     fs::write(dir.join("balls.csv"), format!("# moved\n{balls}")).unwrap();
     let o = run_cli(&case, &out, &["--resume"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("balls.csv") && text(&o).contains("changed"), "{}", text(&o));
+    assert!(
+        text(&o).contains("balls.csv") && text(&o).contains("changed"),
+        "{}",
+        text(&o)
+    );
     fs::write(dir.join("balls.csv"), balls).unwrap();
     let o = run_cli(&case, &out, &["--resume"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
@@ -849,7 +870,10 @@ fn a_resume_refuses_outputs_changed_since_the_checkpoint() {
     let o = run_cli(&case, &out, &["--resume"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     let t = text(&o);
-    assert!(t.contains("states.csv") && t.contains("not as the checkpoint left it"), "{t}");
+    assert!(
+        t.contains("states.csv") && t.contains("not as the checkpoint left it"),
+        "{t}"
+    );
     assert_eq!(json(&out.join("summary.json"))["status"], "interrupted");
     // A states.csv cut short is refused too.
     fs::write(&states, &kept[..kept.len() - 10]).unwrap();
@@ -862,7 +886,10 @@ fn a_resume_refuses_outputs_changed_since_the_checkpoint() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     let t = text(&o);
     assert!(t.contains("vtk") && t.contains("missing"), "{t}");
-    assert!(!out.join("vtk").exists(), "the refused resume made a new series");
+    assert!(
+        !out.join("vtk").exists(),
+        "the refused resume made a new series"
+    );
     fs::rename(dir.join("vtk-moved"), out.join("vtk")).unwrap();
     // One frame gone is enough.
     let frame = out.join("vtk/particles_000001.vtu");
@@ -870,7 +897,11 @@ fn a_resume_refuses_outputs_changed_since_the_checkpoint() {
     fs::remove_file(&frame).unwrap();
     let o = run_cli(&case, &out, &["--resume"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("particles_000001.vtu is missing"), "{}", text(&o));
+    assert!(
+        text(&o).contains("particles_000001.vtu is missing"),
+        "{}",
+        text(&o)
+    );
     fs::write(&frame, bytes).unwrap();
 
     let o = run_cli(&case, &out, &["--resume"]);
@@ -921,9 +952,11 @@ fn a_pipe_a_device_or_a_huge_file_as_the_newest_checkpoint_is_skipped() {
     let made = Command::new("mkfifo").arg(&pipe).status().unwrap();
     assert!(made.success());
     std::os::unix::fs::symlink("/dev/zero", folder.join("step-999999999998.ckpt")).unwrap();
-    // A sparse file one byte beyond the cap: refused by its length, not read.
+    // A sparse file beyond the cap: refused by its length, not read. The cap follows the memory
+    // available, which other tests running beside this one move between this process and the
+    // command's: twice the cap seen here is beyond the command's.
     let huge = fs::File::create(folder.join("step-999999999997.ckpt")).unwrap();
-    huge.set_len(repose::checkpoint::max_bytes() + 1).unwrap();
+    huge.set_len(2 * repose::checkpoint::max_bytes()).unwrap();
     drop(huge);
     let args = [
         "run",
@@ -931,7 +964,6 @@ fn a_pipe_a_device_or_a_huge_file_as_the_newest_checkpoint_is_skipped() {
         "--out",
         out.to_str().unwrap(),
         "--resume",
-        "-q",
     ];
     let o = repose_within(&args, Duration::from_secs(60));
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
@@ -965,7 +997,14 @@ fn another_cases_newest_checkpoint_is_skipped_for_this_cases_older_one() {
     let planted = out.join("checkpoints").join(theirs.file_name().unwrap());
     fs::copy(&theirs, &planted).unwrap();
     assert_eq!(repose::checkpoint::list(&out)[0], planted);
-    let o = run_cli(&case, &out, &["--resume"]);
+    // Without -q, which keeps the warnings to summary.json.
+    let o = repose(&[
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--resume",
+    ]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let t = text(&o);
     assert!(

@@ -20,11 +20,15 @@ fn case(name: &str) -> String {
 
 /// A sweep and a one-parameter calibration of the tiny ball case (a few runs each).
 fn study(dir: &Path, calibration: bool) -> PathBuf {
-    let path = dir.join(if calibration { "cal.toml" } else { "sweep.toml" });
+    let path = dir.join(if calibration {
+        "cal.toml"
+    } else {
+        "sweep.toml"
+    });
     let body = if calibration {
         "[calibration]\nname = \"e_pw\"\npath = \"interactions[glass,steel].restitution\"\n\
-         range = [0.4, 0.9]\npoints = 2\nrepeats = 1\ntarget = { mean = 2e-5 }\n\
-         confirm_repeats = 1\nmodel = \"linear\"\n"
+         range = [0.4, 0.9]\npoints = 3\nrepeats = 1\ntarget = { mean = 2e-5 }\n\
+         confirm_repeats = 2\nmodel = \"linear\"\n"
     } else {
         "repeats = 1\n[[study.parameters]]\nname = \"e_pw\"\n\
          path = \"interactions[steel,glass].restitution\"\nvalues = [0.5, 0.9]\n"
@@ -78,9 +82,21 @@ fn commands(dir: &Path) -> Vec<Vec<String>> {
         vec!["check".into(), case("balls.toml")],
         vec!["run".into(), case("balls.toml"), "--out".into(), out("run")],
         vec!["sweep".into(), sweep.clone(), "--dry-run".into()],
-        vec!["sweep".into(), sweep, "-q".into(), "--out".into(), out("sweep")],
+        vec![
+            "sweep".into(),
+            sweep,
+            "-q".into(),
+            "--out".into(),
+            out("sweep"),
+        ],
         vec!["calibrate".into(), cal.clone(), "--dry-run".into()],
-        vec!["calibrate".into(), cal, "-q".into(), "--out".into(), out("cal")],
+        vec![
+            "calibrate".into(),
+            cal,
+            "-q".into(),
+            "--out".into(),
+            out("cal"),
+        ],
         vec!["calibrate".into(), bayes, "--dry-run".into()],
         vec!["--help".into()],
     ]
@@ -172,7 +188,12 @@ fn sighup_stops_a_run_with_a_checkpoint() {
     let case = long_case(&dir);
     let out = dir.join("out");
     let child = Command::new(env!("CARGO_BIN_EXE_repose"))
-        .args(["run", case.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args([
+            "run",
+            case.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .args(["-q", "--threads", "1"])
         .stderr(Stdio::piped())
         .spawn()
@@ -216,7 +237,12 @@ fn a_run_under_nohup_goes_on_after_sighup() {
     let out = dir.join("out");
     let child = Command::new("nohup")
         .arg(env!("CARGO_BIN_EXE_repose"))
-        .args(["run", case.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args([
+            "run",
+            case.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .args(["-q", "--threads", "1"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -228,7 +254,10 @@ fn a_run_under_nohup_goes_on_after_sighup() {
     hang_up(&child);
     std::thread::sleep(Duration::from_millis(500));
     let s = json(&out.join("summary.json"));
-    assert_eq!(s["status"], "running", "stopped by an ignored SIGHUP: {s:#}");
+    assert_eq!(
+        s["status"], "running",
+        "stopped by an ignored SIGHUP: {s:#}"
+    );
     let sent = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status()
@@ -264,13 +293,23 @@ fn sighup_stops_a_sweep_with_a_checkpoint() {
             .map(|d| {
                 d.filter_map(Result::ok)
                     .map(|e| e.path())
-                    .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with(".tmp-"))
+                    .filter(|p| {
+                        p.file_name()
+                            .unwrap()
+                            .to_string_lossy()
+                            .starts_with(".tmp-")
+                    })
                     .collect()
             })
             .unwrap_or_default()
     };
     let child = Command::new(env!("CARGO_BIN_EXE_repose"))
-        .args(["sweep", path.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args([
+            "sweep",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -301,10 +340,15 @@ fn a_run_into_a_log_prints_its_phases_and_progress() {
     let run = |quiet: bool| {
         let out = dir.join(if quiet { "quiet" } else { "out" });
         let mut c = Command::new(env!("CARGO_BIN_EXE_repose"));
-        c.args(["run", &case("drop-apex.toml"), "--out", out.to_str().unwrap()])
-            .env("REPOSE_PROGRESS_INTERVAL", "0.001")
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped());
+        c.args([
+            "run",
+            &case("drop-apex.toml"),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("REPOSE_PROGRESS_INTERVAL", "0.001")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
         if quiet {
             c.arg("-q");
         }
@@ -334,6 +378,9 @@ fn a_run_into_a_log_prints_its_phases_and_progress() {
         .unwrap();
     let said = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(o.status.success(), "{said}");
-    assert!(said.contains("bulk-density-spheres: phase pour from t = "), "{said}");
+    assert!(
+        said.contains("bulk-density-spheres: phase pour from t = "),
+        "{said}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -99,7 +99,11 @@ fn a_piling_test_the_duration_cuts_short_reports_no_angle() {
     let dir = support::temp("funnel-cut");
     let text = std::fs::read_to_string(case).unwrap();
     let cut = dir.join("funnel-cut.toml");
-    std::fs::write(&cut, support::replaced(&text, "FUNNEL_FROM", "FUNNEL_TO")).unwrap();
+    std::fs::write(
+        &cut,
+        support::replaced(&text, "duration = \"20 s\"", "duration = \"1 s\""),
+    )
+    .unwrap();
     let s = support::assert_unfinished(&cut, &dir.join("out"), "angle_of_repose_deg", "settle");
     assert_eq!(s["experiment"]["phases"][1]["ended_by"], "funnel empty");
     let _ = std::fs::remove_dir_all(&dir);

@@ -569,7 +569,7 @@ fn a_particle_at_its_resting_overlap_runs_and_one_rule_holds_for_both_placements
                 "{z}: {}",
                 r.text()
             ),
-            None => assert!(!r.text().contains("overlap"), "{z}: {}", r.text()),
+            None => assert!(!r.text().contains("overlap a wall"), "{z}: {}", r.text()),
         }
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -396,7 +396,11 @@ fn a_hopper_given_more_particles_than_it_holds_is_refused() {
     let dir = support::temp("hopper-count");
     let base = std::fs::read_to_string(example("hopper-discharge-spheres.toml")).unwrap();
     let case = dir.join("case.toml");
-    std::fs::write(&case, support::replaced(&base, "count = 1000", "count = 5000")).unwrap();
+    std::fs::write(
+        &case,
+        support::replaced(&base, "count = 1000", "count = 5000"),
+    )
+    .unwrap();
     let o = support::repose(&["check", case.to_str().unwrap()]);
     let printed = support::text(&o);
     assert_eq!(o.status.code(), Some(2), "{printed}");

@@ -149,7 +149,7 @@ fn lifting_cylinder_against_the_funnel_on_the_papers_pellets() {
 fn a_lifting_cylinder_the_duration_cuts_short_reports_no_angle() {
     let dir = temp("cut");
     let base = fs::read_to_string(CASE).unwrap();
-    for (duration, phase) in [("SETTLE_CUT", "settle"), ("0.05 s", "fill")] {
+    for (duration, phase) in [("0.7 s", "settle"), ("0.05 s", "fill")] {
         let case = dir.join(format!("{phase}.toml"));
         let text = support::replaced(
             &base,
@@ -232,7 +232,7 @@ fn a_cylinder_filled_to_a_loose_packing_is_poured_in_at_a_rate_it_chooses() {
 #[test]
 fn the_pour_a_cylinder_chooses_places_every_bead() {
     let dir = temp("pour");
-    let case = filled(&dir, "pour", "20 mm", "30 mm", 300, "POUR_DURATION");
+    let case = filled(&dir, "pour", "20 mm", "30 mm", 300, "0.4 s");
     let out = dir.join("out");
     let o = support::repose(&[
         "run",

@@ -96,8 +96,7 @@ fn a_second_run_on_one_output_folder_is_refused_naming_the_holder() {
     let long = write(
         &dir,
         "long.toml",
-        &ball_with("duration = 0.02", "duration = 1e6")
-            .replace("every = 0.005", "every = 1e5"),
+        &ball_with("duration = 0.02", "duration = 1e6").replace("every = 0.005", "every = 1e5"),
     );
     let short = write(&dir, "short.toml", BALL);
     let out = dir.join("d");
@@ -178,7 +177,10 @@ fn a_link_at_any_name_a_run_writes_is_refused_and_its_target_untouched() {
     let case = write(
         &dir,
         "c.toml",
-        &ball_with("states = { every = 0.005 }", "states = { every = 0.005, file = \"sub/s.csv\" }"),
+        &ball_with(
+            "states = { every = 0.005 }",
+            "states = { every = 0.005, file = \"sub/s.csv\" }",
+        ),
     );
     let funnel = support::root().join("cases/examples/lifting-cylinder-spheres.toml");
     let funnel = funnel.display().to_string();
@@ -258,7 +260,11 @@ fn a_link_at_the_next_checkpoints_temporary_name_is_refused_on_resume() {
     let probe = dir.join("probe");
     assert!(run(&probe, &["--stop-at", "0.006"]).status.success());
     let before = names(&probe);
-    assert!(run(&probe, &["--resume", "--stop-at", "0.012"]).status.success());
+    assert!(
+        run(&probe, &["--resume", "--stop-at", "0.012"])
+            .status
+            .success()
+    );
     let next = names(&probe)
         .into_iter()
         .find(|n| !before.contains(n))
@@ -288,7 +294,11 @@ fn a_link_at_the_next_checkpoints_temporary_name_is_refused_on_resume() {
 #[test]
 fn a_link_at_any_name_a_study_writes_is_refused_and_its_target_untouched() {
     let dir = temp("study-links");
-    write(&dir, "base.toml", &ball_with("duration = 0.02", "duration = 0.005"));
+    write(
+        &dir,
+        "base.toml",
+        &ball_with("duration = 0.02", "duration = 0.005"),
+    );
     let study = write(
         &dir,
         "s.toml",
@@ -327,7 +337,10 @@ fn an_output_that_would_overwrite_an_input_is_refused() {
     let case = write(
         &dir,
         "self.toml",
-        &ball_with("states = { every = 0.005 }", "states = { every = 0.005, file = \"self.toml\" }"),
+        &ball_with(
+            "states = { every = 0.005 }",
+            "states = { every = 0.005, file = \"self.toml\" }",
+        ),
     );
     let before = std::fs::read_to_string(&case).unwrap();
     let o = repose(&["run", &case, "--out", &dir.display().to_string(), "-q"]);
@@ -392,7 +405,10 @@ fn an_output_that_would_overwrite_an_input_is_refused() {
     let o = repose(&["sweep", &study, "--out", &dir.display().to_string(), "-q"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("particle_files[0].file"), "{}", text(&o));
-    assert_eq!(std::fs::read_to_string(dir.join("points.csv")).unwrap(), rows);
+    assert_eq!(
+        std::fs::read_to_string(dir.join("points.csv")).unwrap(),
+        rows
+    );
     assert!(!dir.join("runs").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -456,7 +472,10 @@ fn the_states_files_folder_is_made_and_a_failed_run_says_why() {
     let case = write(
         &dir,
         "f.toml",
-        &ball_with("vtk = { every = 0.005 }", "vtk = { every = 0.005, folder = \"frames\" }"),
+        &ball_with(
+            "vtk = { every = 0.005 }",
+            "vtk = { every = 0.005, folder = \"frames\" }",
+        ),
     );
     let out = dir.join("failed");
     std::fs::create_dir_all(&out).unwrap();

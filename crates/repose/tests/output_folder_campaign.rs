@@ -38,6 +38,10 @@ poisson_ratio = 0.3
 materials = ["glass", "steel"]
 restitution = 0.6
 sliding_friction = 0.3
+[[interactions]]
+materials = ["glass", "glass"]
+restitution = 0.6
+sliding_friction = 0.3
 [shapes.ball]
 spheres = [[0.0, 0.0, 0.0, "5 mm"]]
 [[particles]]
@@ -235,7 +239,10 @@ fn concurrent_case(dir: &Path, kinds: &[u8], durations: &[u8]) {
         assert!(text(&o).contains(&holder_words), "{}", text(&o));
     }
     let resolved = std::fs::read_to_string(out.join("case.resolved.toml")).unwrap();
-    assert!(resolved.contains("seed = 9"), "the holder's case was replaced");
+    assert!(
+        resolved.contains("seed = 9"),
+        "the holder's case was replaced"
+    );
     holder.kill().unwrap();
     holder.wait().unwrap();
 

@@ -33,7 +33,10 @@ fn ball_case() -> String {
 
 /// A one-point sweep of the ball case, with `extra` after `[study]`'s keys.
 fn sweep_file(dir: &Path, extra: &str) -> PathBuf {
-    let path = dir.join("s.toml");
+    // A file of its own for each call: a test may make several before it runs any.
+    static MADE: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = MADE.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let path = dir.join(format!("s{n}.toml"));
     std::fs::write(
         &path,
         format!(
@@ -232,7 +235,13 @@ fn a_line_break_in_the_study_folder_is_refused_and_the_study_path_stays_out_of_t
     std::fs::create_dir_all(&folder).unwrap();
     let study = sweep_file(&folder, "");
     let o = without_slurm(
-        &["sweep", study.to_str().unwrap(), "--scheduler", "slurm", "-q"],
+        &[
+            "sweep",
+            study.to_str().unwrap(),
+            "--scheduler",
+            "slurm",
+            "-q",
+        ],
         &dir,
     );
     let t = text(&o);

@@ -1223,7 +1223,8 @@ fn a_resumed_sweep_refuses_a_mesh_changed_since_its_runs_read_it() {
             facet(v(-40.0, -40.0), v(40.0, 40.0), v(-40.0, 40.0))
         )
     };
-    let plate = r#"disk = { centre = [0.0, 0.0, 0.0], normal = [0.0, 0.0, 1.0], radius = "100 mm" }"#;
+    let plate =
+        r#"disk = { centre = [0.0, 0.0, 0.0], normal = [0.0, 0.0, 1.0], radius = "100 mm" }"#;
     let base = std::fs::read_to_string(ball_case()).unwrap();
     assert!(base.contains(plate));
     let case = dir.join("ball.toml");
@@ -1267,8 +1268,14 @@ values = [0.5, 0.9]
         t.contains("p000-r00") && t.contains("floor.stl") && t.contains("changed"),
         "{t}"
     );
-    assert!(runs.join("p000-r00/summary.json").exists(), "a run was deleted");
-    assert!(!runs.join("p001-r00").exists(), "a run was made with the new mesh");
+    assert!(
+        runs.join("p000-r00/summary.json").exists(),
+        "a run was deleted"
+    );
+    assert!(
+        !runs.join("p001-r00").exists(),
+        "a run was made with the new mesh"
+    );
     std::fs::write(dir.join("floor.stl"), floor(0.0)).unwrap();
     let o = study_command("sweep", &study, &out, &["-q"]);
     assert!(o.status.success(), "{}", text(&o));
@@ -1367,7 +1374,7 @@ fn a_misspelt_measurement_response_is_refused_before_any_run() {
         .unwrap();
         study
     };
-    let study = write("measurements.tpo");
+    let study = write("measurements.topp");
     for command in ["sweep", "calibrate"] {
         let out = dir.join(command);
         let o = study_command(command, &study, &out, &["-q"]);
@@ -1426,7 +1433,12 @@ fn a_study_file_that_is_a_device_or_a_pipe_is_refused_at_once() {
             }
             let o = child.wait_with_output().unwrap();
             let t = text(&o);
-            assert_eq!(o.status.code(), Some(2), "{command} {}: {t}", path.display());
+            assert_eq!(
+                o.status.code(),
+                Some(2),
+                "{command} {}: {t}",
+                path.display()
+            );
             assert!(t.contains("not a regular file"), "{t}");
         }
     }

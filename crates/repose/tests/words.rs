@@ -58,7 +58,10 @@ fn a_study_or_calibration_file_given_as_a_case_names_its_command() {
             let said = String::from_utf8_lossy(&o.stderr).into_owned();
             assert_eq!(o.status.code(), Some(2), "{args:?}: {said}");
             assert!(said.contains("not a case file"), "{args:?}: {said}");
-            assert!(said.contains(&format!("{command} {file}")), "{args:?}: {said}");
+            assert!(
+                said.contains(&format!("{command} {file}")),
+                "{args:?}: {said}"
+            );
             assert!(!said.contains("unknown key"), "{args:?}: {said}");
             assert_eq!(said.lines().count(), 2, "one problem: {said}");
         }
@@ -157,7 +160,8 @@ fn a_file_that_is_not_an_input_is_named_and_quoted_only_briefly() {
     // The same text after `solid `: read as ASCII STL, whose reader quotes the lines it meets.
     let solid = dir.join("solid.stl");
     std::fs::write(&solid, format!("solid x\n{NOT_AN_INPUT}")).unwrap();
-    let plate = "disk = { centre = [0.0, 0.0, 0.0], normal = [0.0, 0.0, 1.0], radius = \"100 mm\" }";
+    let plate =
+        "disk = { centre = [0.0, 0.0, 0.0], normal = [0.0, 0.0, 1.0], radius = \"100 mm\" }";
     let cases = [
         balls_with(
             &dir,
@@ -185,13 +189,19 @@ fn a_file_that_is_not_an_input_is_named_and_quoted_only_briefly() {
         let o = repose(&["check", file]);
         let said = String::from_utf8_lossy(&o.stderr).into_owned();
         assert_eq!(o.status.code(), Some(2), "{file}: {said}");
-        assert!(said.contains("passwd") || said.contains("solid.stl"), "{said}");
+        assert!(
+            said.contains("passwd") || said.contains("solid.stl"),
+            "{said}"
+        );
         assert!(
             said.contains("not a valid STL file") || said.contains("not a particle file"),
             "{said}"
         );
         assert!(!said.contains("SECRET"), "{file}: quoted whole: {said}");
-        assert!(!said.contains('\u{1b}'), "{file}: a control character: {said}");
+        assert!(
+            !said.contains('\u{1b}'),
+            "{file}: a control character: {said}"
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -201,7 +211,12 @@ fn a_file_that_is_not_an_input_is_named_and_quoted_only_briefly() {
 #[test]
 fn a_refusal_for_a_very_soft_material_prints_rounded_times() {
     let dir = temp("soft");
-    let file = balls_with(&dir, "soft.toml", "youngs_modulus = \"10 MPa\"", "youngs_modulus = 1e-300");
+    let file = balls_with(
+        &dir,
+        "soft.toml",
+        "youngs_modulus = \"10 MPa\"",
+        "youngs_modulus = 1e-300",
+    );
     let o = repose(&["check", &file]);
     let said = String::from_utf8_lossy(&o.stderr).into_owned();
     assert_eq!(o.status.code(), Some(2), "{said}");

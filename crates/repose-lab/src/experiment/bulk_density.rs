@@ -8,6 +8,7 @@
 //! and a free-flowing material rolls off a heap that a fixed count would leave low); then strike
 //! the bed off level with the rim and weigh what stays (`crate::bulk::struck_off`).
 
+use repose_case::units::rounded;
 use std::path::Path;
 
 use repose_case::BulkDensity;
@@ -454,7 +455,7 @@ pub(crate) fn describe(b: &BulkDensity, walls: &[Wall], duration: f64) -> Vec<St
         ),
         format!(
             "    time limits: pour {} s, settle after each shock {} s, refill {} s (duration {} s)",
-            b.fill_time_limit, b.settle_time_limit, b.fill_time_limit, duration
+            rounded(b.fill_time_limit), rounded(b.settle_time_limit), rounded(b.fill_time_limit), rounded(duration)
         ),
     ]
 }

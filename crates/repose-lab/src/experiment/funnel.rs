@@ -3,6 +3,7 @@
 //! discharge onto the base, wait until the pile is at rest. Each phase ends on a detected event or
 //! on its time limit, and the record says which.
 
+use repose_case::units::rounded;
 use std::path::Path;
 
 use repose_case::{Base, FunnelRepose, RestCriterion};
@@ -431,7 +432,10 @@ pub(crate) fn describe(e: &FunnelRepose, walls: &[Wall], duration: f64) -> Vec<S
         ),
         format!(
             "    time limits: fill {} s, discharge {} s, settle {} s (duration {} s)",
-            e.fill_time_limit, e.discharge_time_limit, e.settle_time_limit, duration
+            rounded(e.fill_time_limit),
+            rounded(e.discharge_time_limit),
+            rounded(e.settle_time_limit),
+            rounded(duration)
         ),
     ]
 }

@@ -6,6 +6,7 @@
 //! inscribed in the cylinder, up to the bed's mean surface: `crate::bulk::bulk_density`), and d
 //! is the mean volume-equivalent diameter of the particles (6 V / π)^(1/3).
 
+use repose_case::units::rounded;
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -466,7 +467,9 @@ pub(crate) fn describe(h: &HopperDischarge, walls: &[Wall], duration: f64) -> Ve
         ),
         format!(
             "    time limits: fill {} s, discharge {} s (duration {} s)",
-            h.fill_time_limit, h.discharge_time_limit, duration
+            rounded(h.fill_time_limit),
+            rounded(h.discharge_time_limit),
+            rounded(duration)
         ),
     ]
 }

@@ -6,6 +6,7 @@
 //! limit, and the record says which; the heap is then measured by the three methods of
 //! [`crate::angle`].
 
+use repose_case::units::rounded;
 use std::path::Path;
 
 use repose_case::{CylinderBase, LiftingCylinder};
@@ -347,7 +348,10 @@ pub(crate) fn describe(e: &LiftingCylinder, walls: &[Wall], duration: f64) -> Ve
         ),
         format!(
             "    time limits: fill {} s, lift {} s, settle {} s (duration {} s)",
-            e.fill_time_limit, e.lift_time_limit, e.settle_time_limit, duration
+            rounded(e.fill_time_limit),
+            rounded(e.lift_time_limit),
+            rounded(e.settle_time_limit),
+            rounded(duration)
         ),
     ]
 }

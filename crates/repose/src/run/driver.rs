@@ -257,7 +257,11 @@ impl ProgressLines {
         let of = if case.experiment.is_some() {
             format!("at most {:.4} s", case.duration)
         } else {
-            format!("{:.4} s ({:.0} %)", case.duration, 100.0 * t / case.duration)
+            format!(
+                "{:.4} s ({:.0} %)",
+                case.duration,
+                100.0 * t / case.duration
+            )
         };
         let sep = if phase.is_empty() { "" } else { ": " };
         eprintln!(

@@ -82,8 +82,10 @@ fn run_locked(mut case: Case, opts: &RunOptions, running: &mut bool) -> Result<R
     } else {
         None
     };
-    for w in &warnings {
-        eprintln!("warning: {w}");
+    if opts.warn {
+        for w in &warnings {
+            eprintln!("warning: {w}");
+        }
     }
     case.warnings.extend(warnings);
 
@@ -239,7 +241,9 @@ fn run_locked(mut case: Case, opts: &RunOptions, running: &mut bool) -> Result<R
     driver.bar.finish_and_clear();
     let (instability, outcome) = ended?;
     // Forces missing from the run: said at its end as well as in summary.json.
-    if let Some(w) = super::driver::dropped_touches_warning(&sim) {
+    if let Some(w) = super::driver::dropped_touches_warning(&sim)
+        && opts.warn
+    {
         eprintln!("warning: {w}");
     }
 
@@ -278,7 +282,7 @@ fn run_locked(mut case: Case, opts: &RunOptions, running: &mut bool) -> Result<R
     // The measurements without a value or with a cut window: said at the end as well as in
     // summary.json.
     let (_, measured) = crate::measurements::summary(&driver.measurements.results(sim.world.time));
-    for w in &measured {
+    for w in measured.iter().filter(|_| opts.warn) {
         eprintln!("warning: {w}");
     }
     if let Some(mut r) = report {

@@ -55,6 +55,9 @@ pub struct RunOptions {
     /// base case), each with what it is in words (`the case file`): no output may overwrite one
     /// of them, nor one of the case's meshes and particle files.
     pub inputs: Vec<(String, PathBuf)>,
+    /// Say the run's warnings on standard error as they arise (`-q` turns this off); they are in
+    /// `summary.json`'s `warnings` either way.
+    pub warn: bool,
 }
 
 impl Default for RunOptions {
@@ -71,6 +74,7 @@ impl Default for RunOptions {
             stop_at: None,
             interrupt: None,
             inputs: Vec::new(),
+            warn: true,
         }
     }
 }

@@ -14,9 +14,7 @@ use super::ResumeRefused;
 use super::schedule::Schedule;
 use crate::checkpoint;
 use crate::frames::{SphereFrame, plane_extent, wall_meshes};
-use crate::output::{
-    Prefix, SeriesState, StatesWriter, VtkSeries, write_stl_ascii, write_surface,
-};
+use crate::output::{Prefix, SeriesState, StatesWriter, VtkSeries, write_stl_ascii, write_surface};
 
 /// Where the writers stand: what a checkpoint keeps of them.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -88,18 +86,20 @@ impl Outputs {
                     confined::create_dir_all(out_dir, parent)
                         .with_context(|| format!("creating {}", out_dir.join(parent).display()))?;
                 }
-                Some(match resume.and_then(|r| r.states.as_ref()).zip(prefix.take()) {
-                    Some((at, prefix)) => (
-                        StatesWriter::resume(&path, prefix, at.rows)
-                            .map_err(|e| not_continued(&path, "output.states.file", e))?,
-                        at.schedule,
-                    ),
-                    None => (
-                        StatesWriter::create(&path)
-                            .with_context(|| format!("creating {}", path.display()))?,
-                        Schedule::new(s.every),
-                    ),
-                })
+                Some(
+                    match resume.and_then(|r| r.states.as_ref()).zip(prefix.take()) {
+                        Some((at, prefix)) => (
+                            StatesWriter::resume(&path, prefix, at.rows)
+                                .map_err(|e| not_continued(&path, "output.states.file", e))?,
+                            at.schedule,
+                        ),
+                        None => (
+                            StatesWriter::create(&path)
+                                .with_context(|| format!("creating {}", path.display()))?,
+                            Schedule::new(s.every),
+                        ),
+                    },
+                )
             }
             None => None,
         };

@@ -48,11 +48,7 @@ pub(crate) fn changed_inputs(case: &Case, saved: &BTreeMap<String, Fingerprint>)
         )
     };
     for (name, input) in &case.inputs {
-        let what = format!(
-            "{name} ({}, read from {})",
-            input.key,
-            input.path.display()
-        );
+        let what = format!("{name} ({}, read from {})", input.key, input.path.display());
         match saved.get(name) {
             Some(was) if *was == input.fingerprint => {}
             Some(was) => out.push(format!(

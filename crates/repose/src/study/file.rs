@@ -507,7 +507,10 @@ fn scheduler_of(
     let mut o = SlurmOptions::default();
     if let Some(sp) = spec {
         // Each value goes into a job script's line: a line break in one would start a command.
-        let texts = [("slurm.partition", &sp.partition), ("slurm.memory", &sp.memory)];
+        let texts = [
+            ("slurm.partition", &sp.partition),
+            ("slurm.memory", &sp.memory),
+        ];
         for (key, value) in texts {
             if let Some(words) = value.as_deref().and_then(control_words) {
                 err(
@@ -637,8 +640,8 @@ pub fn read_text(path: &Path) -> Result<String, StudyError> {
         StudyError::new(&label, "", message)
             .with_hint("a study file is a few kB of TOML text in a regular file")
     };
-    let meta = std::fs::metadata(path)
-        .map_err(|e| refuse(format!("cannot read the study file: {e}")))?;
+    let meta =
+        std::fs::metadata(path).map_err(|e| refuse(format!("cannot read the study file: {e}")))?;
     if !meta.is_file() {
         let kind = if meta.is_dir() {
             "a folder"
@@ -1115,7 +1118,11 @@ fn grid(
         .collect();
     let mut writers: Vec<Writer<'_>> = grid_set.iter().map(|(k, p)| (k.clone(), p)).collect();
     for (i, p) in params.iter().enumerate() {
-        writers.extend(p.paths.iter().map(|k| (format!("{key}.parameters[{i}].path"), k)));
+        writers.extend(
+            p.paths
+                .iter()
+                .map(|k| (format!("{key}.parameters[{i}].path"), k)),
+        );
     }
     report_overlaps(&writers, &[], err);
     let mut exps = Vec::new();

@@ -290,8 +290,8 @@ fn lock_out(
     let progress = opts.progress;
     let opts_local = scheduler_of(study, opts) == slurm::Scheduler::Local;
     std::fs::create_dir_all(out).map_err(|e| anyhow::anyhow!("creating {}: {e}", out.display()))?;
-    let held = crate::lock::FolderLock::acquire(out, command)
-        .map_err(|e| e.into_study(&study.label))?;
+    let held =
+        crate::lock::FolderLock::acquire(out, command).map_err(|e| e.into_study(&study.label))?;
     let mut inputs = vec![
         ("the study file".to_string(), study.path.clone()),
         ("the base case".to_string(), study.base_case.clone()),

@@ -269,7 +269,10 @@ mod tests {
             "interactions[x,y].restitution",
             "interactions[y,x].restitution"
         ));
-        assert!(overlap("experiment.funnel", "experiment.funnel.drop_height"));
+        assert!(overlap(
+            "experiment.funnel",
+            "experiment.funnel.drop_height"
+        ));
         assert!(overlap("particles", "particles[0].velocity"));
         assert!(overlap("particles[0]", "particles[0].velocity"));
         assert!(!overlap("particles[0].velocity", "particles[1].velocity"));

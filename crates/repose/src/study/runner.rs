@@ -532,7 +532,9 @@ pub(crate) fn finished(
     if remove_temporary {
         // Leftovers of an interrupted study: a run of this batch with a complete checkpoint is
         // kept to resume from it; anything else goes.
-        for entry in confined::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+        for entry in
+            confined::read_dir(dir).with_context(|| format!("reading {}", dir.display()))?
+        {
             let entry = entry?;
             let name = entry.file_name().to_string_lossy().into_owned();
             let Some(id) = name.strip_prefix(".tmp-") else {

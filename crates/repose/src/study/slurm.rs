@@ -525,9 +525,18 @@ impl Batch<'_> {
     fn script_values(&self) -> Vec<(String, String)> {
         let s = self.slurm;
         let mut v = vec![
-            ("the study folder (--out)".to_string(), self.root.display().to_string()),
-            ("the runs folder".to_string(), self.runs_dir.display().to_string()),
-            ("the Slurm folder".to_string(), self.state.display().to_string()),
+            (
+                "the study folder (--out)".to_string(),
+                self.root.display().to_string(),
+            ),
+            (
+                "the runs folder".to_string(),
+                self.runs_dir.display().to_string(),
+            ),
+            (
+                "the Slurm folder".to_string(),
+                self.state.display().to_string(),
+            ),
             (
                 "the base case's folder (its path)".to_string(),
                 self.base_dir.display().to_string(),
@@ -552,7 +561,10 @@ impl Batch<'_> {
             }
         }
         for (i, a) in s.sbatch_args.iter().enumerate() {
-            v.push((format!("slurm.sbatch_args[{i}] (or --sbatch-arg)"), a.clone()));
+            v.push((
+                format!("slurm.sbatch_args[{i}] (or --sbatch-arg)"),
+                a.clone(),
+            ));
         }
         v.extend(
             self.runs
@@ -694,7 +706,9 @@ impl Batch<'_> {
         let n = subs.len();
         let name = format!("repose-{}-{n}", self.token);
         let script_path = self.state.join(format!("job-{n:03}.sh"));
-        let script = self.script(&name, ids, &resume).map_err(StudyErrorsOr::Bad)?;
+        let script = self
+            .script(&name, ids, &resume)
+            .map_err(StudyErrorsOr::Bad)?;
         confined::write(&script_path, script)
             .with_context(|| format!("writing {}", script_path.display()))?;
         subs.push(Submission {
@@ -1392,7 +1406,10 @@ mod tests {
         }
         let e = check_script_value("s.toml", "slurm.partition", "x\ny").unwrap_err();
         assert_eq!(e.key, "slurm.partition");
-        assert!(e.to_string().starts_with("s.toml: slurm.partition: \"x\\ny\" holds a line break"));
+        assert!(
+            e.to_string()
+                .starts_with("s.toml: slurm.partition: \"x\\ny\" holds a line break")
+        );
     }
 
     #[test]

@@ -582,7 +582,10 @@ fn vtk_readers_accept_the_files() {
         .args(["-c", "import vtk"])
         .output()
         .is_ok_and(|o| o.status.success());
-    assert!(has_vtk, "`{python} -c \"import vtk\"` failed (set REPOSE_PYTHON)");
+    assert!(
+        has_vtk,
+        "`{python} -c \"import vtk\"` failed (set REPOSE_PYTHON)"
+    );
     let dir = temp_dir("pyvtk");
     let s = sample(0.25);
     let (v, t) = sample_mesh();
