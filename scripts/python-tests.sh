@@ -12,7 +12,10 @@
 # REPOSE_PY_PROFILE: the cargo profile of the wheel [default: dev, whose dependencies, repose's
 # crates among them, are built with opt-level 2: the tests' cases are tiny, and the release
 # profile's link-time optimisation would take most of CI's time];
-# REPOSE_BIN: the `repose` command to compare with [default: built here].
+# REPOSE_BIN: the `repose` command to compare with [default: built here];
+# REPOSE_PY_EXTRAS: 1 [default] installs pandas and GrainLearning 2.0.5 into the environment too,
+# so that the tests of the DataFrames and of GrainLearning's own run run (they are skipped, and
+# pytest's summary says so, where the registry does not answer); 0 leaves them out.
 # CARGO_TARGET_DIR [default: target/]: shared with the workspace's own builds, whose
 # dependencies the extension reuses.
 set -euo pipefail
@@ -49,7 +52,12 @@ echo "== python: a fresh virtual environment with the wheel"
 rm -rf "$venv"
 "$python" -m venv "$venv"
 "$venv/bin/pip" install --quiet "$CARGO_TARGET_DIR"/wheels/repose-*.whl pytest
+if [ "${REPOSE_PY_EXTRAS:-1}" = 1 ]; then
+  echo "== python: the optional packages the tests use (pandas, GrainLearning 2.0.5)"
+  "$venv/bin/pip" install --quiet pandas "grainlearning==2.0.5" \
+    || echo "pandas or GrainLearning could not be installed: their tests will be skipped"
+fi
 
 echo "== python: pytest python/tests"
 cd python/tests
-"$venv/bin/python" -m pytest -q -p no:cacheprovider "$@"
+"$venv/bin/python" -m pytest -q -rs -p no:cacheprovider "$@"

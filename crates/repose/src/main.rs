@@ -186,7 +186,7 @@ fn progress_interval() -> Duration {
         return DEFAULT;
     };
     match text.trim().parse::<f64>() {
-        Ok(s) if s.is_finite() && s >= 0.0 && s < 1e9 => Duration::from_secs_f64(s),
+        Ok(s) if s.is_finite() && (0.0..1e9).contains(&s) => Duration::from_secs_f64(s),
         _ => {
             eprintln!(
                 "warning: REPOSE_PROGRESS_INTERVAL = '{}' is not a number of seconds ≥ 0; \

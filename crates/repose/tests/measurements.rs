@@ -104,7 +104,6 @@ fn a_window_past_the_end_of_the_run_is_said_to_be_cut() {
             cut.to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
-            "-q",
         ])
         .output()
         .unwrap();

@@ -151,7 +151,7 @@ impl Outputs {
                 .into_iter()
                 .filter_map(|name| {
                     let meta = fs::symlink_metadata(series.dir().join(&name)).ok()?;
-                    meta.is_file().then(|| (name, meta.len()))
+                    meta.is_file().then_some((name, meta.len()))
                 })
                 .collect(),
             _ => Vec::new(),
