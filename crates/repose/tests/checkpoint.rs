@@ -580,14 +580,7 @@ fn another_build_is_refused_unless_allowed() {
         t.contains("the build differs") && t.contains("0.0.9 (git 1234567)"),
         "{t}"
     );
-    let allowed = repose(&[
-        "run",
-        c,
-        "--out",
-        o,
-        "--resume",
-        "--allow-other-build",
-    ]);
+    let allowed = repose(&["run", c, "--out", o, "--resume", "--allow-other-build"]);
     assert_eq!(allowed.status.code(), Some(0), "{}", text(&allowed));
     assert!(
         text(&allowed).contains("will not be bitwise"),

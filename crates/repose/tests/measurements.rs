@@ -99,12 +99,7 @@ fn a_window_past_the_end_of_the_run_is_said_to_be_cut() {
     );
     let out = dir.join("out");
     let o = Command::new(env!("CARGO_BIN_EXE_repose"))
-        .args([
-            "run",
-            cut.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
+        .args(["run", cut.to_str().unwrap(), "--out", out.to_str().unwrap()])
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
