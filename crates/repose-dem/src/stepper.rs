@@ -741,17 +741,17 @@ impl Simulation {
         self.world.reorder_bodies(&order);
     }
 
-    /// All contact forces, then per-sphere and per-body sums (with gravity); contact histories
-    /// advance over `dt` [s].
     /// The contact stages of one step on the present state, nothing moved: pair forces, wall
     /// forces and their reduction into the bodies' loads, the histories advanced over `dt` [s].
     /// For benchmarks that time these stages against another pipeline on one snapshot
-    /// (`crates/repose/benches/contact_lanes.rs`); a run calls them through [`Simulation::step`].
+    /// (`crates/repose/benches/contact_lanes/`); a run calls them through [`Simulation::step`].
     #[doc(hidden)]
     pub fn contact_stages(&mut self, dt: f64) {
         self.compute_contact_forces(dt);
     }
 
+    /// All contact forces, then per-sphere and per-body sums (with gravity); contact histories
+    /// advance over `dt` [s].
     fn compute_contact_forces(&mut self, dt: f64) {
         self.compute_pair_forces(dt);
         self.compute_wall_forces(dt);
