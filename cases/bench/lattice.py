@@ -10,6 +10,12 @@ sphere at every size, so sphere-steps per second should not depend on the size.
     REPOSE=/other/build/repose cases/bench/lattice.py --run OUT_DIR 10000   # another build
     cases/bench/lattice.py --run --rounds 5 OUT_DIR 10000 160000  # sizes in turn, 5 rounds, and
                                                    # each size's throughput against the first's
+    cases/bench/lattice.py --run --steps 200 OUT_DIR 10000 40000 160000 640000  # fewer steps
+
+Each run prints its cost per sphere-step, its peak resident memory per sphere (the process's
+whole peak over the spheres: the fixed part shows at the small sizes) and the host's last-level
+cache: the cost per sphere rises where the spheres' working set outgrows that cache, a property of
+the host, not a target.
 
 SIZE is rounded up to a square of columns times 25 layers (10000 = 20 x 20 x 25; 160000 = 80 x 80
 x 25; 500000 -> 142 x 142 x 25 = 504100). The spheres are in the memory order of a row-by-row scan
@@ -85,7 +91,7 @@ def columns(size):
     return max(1, math.ceil(math.sqrt(size / LAYERS) - 1e-9))
 
 
-def write(out, size):
+def write(out, size, steps=STEPS):
     nx = columns(size)
     n = nx * nx * LAYERS
     r = DIAMETER / 2
@@ -106,11 +112,28 @@ def write(out, size):
                 nx=nx,
                 layers=LAYERS,
                 n=n,
-                duration=repr(STEPS * TIME_STEP),
+                duration=repr(steps * TIME_STEP),
                 dt=repr(TIME_STEP),
             )
         )
     return n, case
+
+
+def last_level_cache():
+    """The size of this host's last-level cache as Linux says it (e.g. "32768K"), or "unknown"."""
+    base = "/sys/devices/system/cpu/cpu0/cache"
+    best = (0, "unknown")
+    for index in sorted(os.listdir(base)) if os.path.isdir(base) else []:
+        try:
+            with open(os.path.join(base, index, "level")) as f:
+                level = int(f.read())
+            with open(os.path.join(base, index, "size")) as f:
+                size = f.read().strip()
+        except (OSError, ValueError):
+            continue
+        if level > best[0]:
+            best = (level, f"L{level} {size}")
+    return best[1]
 
 
 def main(argv):
@@ -122,30 +145,41 @@ def main(argv):
         if len(argv) < 2 or not argv[1].isdigit() or int(argv[1]) < 1:
             sys.exit("lattice.py: --rounds takes a whole number of rounds, at least 1")
         rounds, argv = int(argv[1]), argv[2:]
+    steps = STEPS
+    if argv[:1] == ["--steps"]:
+        if len(argv) < 2 or not argv[1].isdigit() or int(argv[1]) < 1:
+            sys.exit("lattice.py: --steps takes a whole number of steps, at least 1")
+        steps, argv = int(argv[1]), argv[2:]
     if len(argv) < 2:
         sys.exit(__doc__)
     out = argv[0]
     os.makedirs(out, exist_ok=True)
     repose = os.environ.get("REPOSE") or os.path.join(
         os.path.dirname(os.path.abspath(__file__)), "../../target/release/repose")
-    cases = [write(out, size) for size in map(int, argv[1:])]
+    cases = [write(out, size, steps) for size in map(int, argv[1:])]
     if not run:
         for _, case in cases:
             print(case)
         return
+    print(f"host: last-level cache {last_level_cache()}; {steps} steps a run, one thread", flush=True)
     rates = {n: [] for n, _ in cases}
     for r in range(rounds):
         for n, case in cases:
-            subprocess.run([repose, "run", case, "--threads", "1"], check=True,
-                           stdout=subprocess.DEVNULL)
+            child = subprocess.Popen([repose, "run", case, "--threads", "1"],
+                                     stdout=subprocess.DEVNULL)
+            _, status, usage = os.wait4(child.pid, 0)
+            if os.waitstatus_to_exitcode(status) != 0:
+                sys.exit(f"lattice.py: {repose} run {case} failed")
+            peak = usage.ru_maxrss * 1024  # bytes (Linux gives KiB)
             with open(os.path.join(out, f"lattice-{n}.out", "summary.json")) as f:
                 s = json.load(f)
             rates[n].append(s["sphere_steps_per_second"] / 1e6)
             stages = ", ".join(f"{k} {v:.2f}" for k, v in s["stage_times"].items())
             prefix = f"round {r + 1}: " if rounds > 1 else ""
-            print(f"{prefix}{n} spheres: {rates[n][-1]:.2f} M sphere-steps/s, "
-                  f"wall {s['wall_time']:.1f} s, {s.get('memory_per_sphere', '?')} B/sphere; "
-                  f"{stages}", flush=True)
+            print(f"{prefix}{n} spheres: {rates[n][-1]:.2f} M sphere-steps/s "
+                  f"({1e3 / rates[n][-1]:.0f} ns a sphere-step), wall {s['wall_time']:.1f} s, "
+                  f"peak memory {peak / 2**20:.0f} MiB ({peak / n:.0f} B a sphere); {stages}",
+                  flush=True)
     if rounds > 1:
         # Each size against the first size of the same round: runs minutes apart on a shared
         # host differ by more than the sizes do, neighbours in time much less.
