@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Builds side by side: each build runs the same case in turn, round after round, so that a
-shared, noisy host slows every build alike (docs/performance.md, "Issue 15").
+shared, noisy host slows every build alike (docs/performance.md, "The piling benchmark").
 
     cases/bench/alternate.py CASE BUILD [BUILD ...]                  # 3 rounds, 1 thread
     cases/bench/alternate.py --threads 2 --rounds 4 CASE OLD NEW

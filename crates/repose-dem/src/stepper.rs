@@ -622,8 +622,8 @@ impl Simulation {
         // One task per thread, cut about where the half steps and the per-body sums cut the
         // bodies, so that each thread writes the spheres of the bodies it works on: with one
         // task for all spheres, that thread wrote the other's spheres each step, and on two
-        // threads the stage took twice its one-thread time (docs/performance.md, "Issue 15,
-        // fifth session").
+        // threads the stage took twice its one-thread time (docs/performance.md, "Design of
+        // the hot loop").
         let chunk = task_len(n, usize::MAX);
         type Columns<'a> = (
             &'a mut [DVec3],

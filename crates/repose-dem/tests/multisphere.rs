@@ -268,8 +268,8 @@ fn a_pellet_heap_gives_the_same_bits_on_any_thread_count() {
 /// The spatial sort runs at fixed steps (multiples of `sort_every`), so the skin decides only
 /// when the other rebuilds fall, and the force sums see the same touching pairs in the same
 /// order: three skins, rebuilding at different steps and different numbers of times, with a
-/// sort every 100 steps, give the same bits (docs/performance.md, "The skin changes the bits
-/// only through the spatial sort").
+/// sort every 100 steps, give the same bits (docs/performance.md, "Design of the hot
+/// loop").
 #[test]
 fn the_skin_changes_when_lists_are_rebuilt_not_the_results() {
     let (reference, builds) = pellet_heap(1, 3e-4, 100);
