@@ -622,8 +622,8 @@ impl Simulation {
         // One task per thread, cut about where the half steps and the per-body sums cut the
         // bodies, so that each thread writes the spheres of the bodies it works on: with one
         // task for all spheres, that thread wrote the other's spheres each step, and on two
-        // threads the stage took twice its one-thread time (docs/performance.md, "Issue 15,
-        // fifth session").
+        // threads the stage took twice its one-thread time (docs/performance.md, "Design of
+        // the hot loop").
         let chunk = task_len(n, usize::MAX);
         type Columns<'a> = (
             &'a mut [DVec3],
@@ -739,6 +739,15 @@ impl Simulation {
         }
         let order = crate::spatial_order::spatial_order(&self.world.bodies.position, 2.0 * max_r);
         self.world.reorder_bodies(&order);
+    }
+
+    /// The contact stages of one step on the present state, nothing moved: pair forces, wall
+    /// forces and their reduction into the bodies' loads, the histories advanced over `dt` [s].
+    /// For benchmarks that time these stages against another pipeline on one snapshot
+    /// (`crates/repose/benches/contact_lanes/`); a run calls them through [`Simulation::step`].
+    #[doc(hidden)]
+    pub fn contact_stages(&mut self, dt: f64) {
+        self.compute_contact_forces(dt);
     }
 
     /// All contact forces, then per-sphere and per-body sums (with gravity); contact histories
