@@ -12,7 +12,6 @@
 # (default /tmp/repose-slurm): slurm.conf, state, spool, logs, pid files. Client commands find
 # the configuration through /etc/slurm/slurm.conf, which this script links to its own when no
 # file is there (and removes again on stop), or through SLURM_CONF=$REPOSE_SLURM_DIR/slurm.conf.
-# What works on this kind of machine and its pitfalls: shared/reference/slurm.md.
 set -euo pipefail
 
 BASE="${REPOSE_SLURM_DIR:-/tmp/repose-slurm}"

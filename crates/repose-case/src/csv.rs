@@ -304,11 +304,9 @@ mod tests {
 
     #[test]
     fn reads_the_benchmark_column() {
-        let path =
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/bench/column-10k.csv");
-        if let Ok(s) = read_particle_file(&path, "k") {
-            assert_eq!(s.len(), 10_000);
-            assert!(s.iter().all(|s| (s.radius - 3e-3).abs() < 1e-12));
-        }
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/bench/column-10k.csv");
+        let s = read_particle_file(&path, "k").unwrap();
+        assert_eq!(s.len(), 10_000);
+        assert!(s.iter().all(|s| (s.radius - 3e-3).abs() < 1e-12));
     }
 }

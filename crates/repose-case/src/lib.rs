@@ -1,6 +1,6 @@
 //! repose-case: case files for repose.
 //!
-//! A case file is TOML (the contract is `spec/case-file.md`). This crate reads it through a serde
+//! A case file is TOML (the contract is docs/case-file.md). This crate reads it through a serde
 //! schema with `deny_unknown_fields` everywhere ([`schema`]), accepts physical values as SI numbers
 //! or strings with units ([`units`]), validates it — collecting every problem, each with its key
 //! path, line and a hint ([`errors`]) — and builds the engine's [`World`](repose_dem::world::World)
@@ -37,7 +37,7 @@
 //! assert!((case.time_step_rayleigh_fraction - 0.2).abs() < 1e-12);
 //! ```
 
-// Physical fields end their docs with the unit in brackets, `[m]`, `[Pa]` (STYLE.md), which
+// Physical fields end their docs with the unit in brackets, `[m]`, `[Pa]`, which
 // rustdoc would otherwise take for links to items of those names.
 #![allow(rustdoc::broken_intra_doc_links)]
 

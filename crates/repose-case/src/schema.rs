@@ -1,4 +1,4 @@
-//! The case-file schema: serde structs mirroring `spec/case-file.md`, `deny_unknown_fields`
+//! The case-file schema: serde structs mirroring docs/case-file.md, `deny_unknown_fields`
 //! everywhere, and `Serialize` too, so the fully resolved case is written back as TOML.
 //!
 //! Physical values are [`units`](crate::units) quantities: a bare number (SI) or a string with a

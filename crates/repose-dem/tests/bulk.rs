@@ -217,7 +217,7 @@ fn contact_forces_balance_over_bodies_and_walls() {
 }
 
 /// The pour on 1, 2 and 3 threads (with spatial reordering every 1000 steps, the default):
-/// every position and velocity is bitwise identical (STYLE.md: contact-indexed buffers reduced
+/// every position and velocity is bitwise identical (contact-indexed buffers reduced
 /// in a fixed order).
 #[test]
 fn results_do_not_depend_on_thread_count() {

@@ -253,7 +253,7 @@ fn pellet_heap(threads: usize, skin: f64, sort_every: u64) -> (Vec<(DVec3, DQuat
 
 /// The per-body stages (the rotations four pellets at a time, the per-body sums) run in one
 /// task per thread for a run this small (crate::stepper's task size): 600 pellets on 1, 2 and
-/// 3 threads give the same bits (STYLE.md: the thread count changes no result).
+/// 3 threads give the same bits (the thread count changes no result).
 #[test]
 fn a_pellet_heap_gives_the_same_bits_on_any_thread_count() {
     let one = pellet_heap(1, 3e-4, 1000).0;

@@ -15,7 +15,7 @@
 //! The engine state is the engine's own walk over its state ([`Simulation::visit_state`]),
 //! written here as raw little-endian bytes: each plain value as its bytes, each vector as its
 //! length and capacity (u64 each) and its entries' bytes, a random generator as a length-prefixed
-//! JSON text of its state. The engine has no file formats (STYLE.md), so the encoder lives here;
+//! JSON text of its state. The engine has no file formats, so the encoder lives here;
 //! it is hand-written because it is twenty lines over `bytemuck`, and a serde format would need
 //! serde derives across the engine's hot-loop types.
 //!

@@ -140,7 +140,11 @@ impl PairLanes {
             self.xi[k].clear();
             self.xi[k].extend(pairs.iter().map(|c| c.history.tangential[k]));
             self.xi[k].resize(padded, 0.0);
-            for v in [&mut self.force[k], &mut self.torque_i[k], &mut self.torque_j[k]] {
+            for v in [
+                &mut self.force[k],
+                &mut self.torque_i[k],
+                &mut self.torque_j[k],
+            ] {
                 v.clear();
                 v.resize(padded, 0.0);
             }
@@ -351,7 +355,11 @@ fn pair_chunk<const W: usize>(
         } else if p2 <= 1e-30 * len2 {
             [0.0; 3]
         } else {
-            [projected[0] * scale, projected[1] * scale, projected[2] * scale]
+            [
+                projected[0] * scale,
+                projected[1] * scale,
+                projected[2] * scale,
+            ]
         };
         let mut xi = [
             rotated[0] + v_t[0] * dt,
@@ -687,7 +695,11 @@ fn wall_chunk<const W: usize>(
         } else if p2 <= 1e-30 * len2 {
             [0.0; 3]
         } else {
-            [projected[0] * scale, projected[1] * scale, projected[2] * scale]
+            [
+                projected[0] * scale,
+                projected[1] * scale,
+                projected[2] * scale,
+            ]
         };
         let mut xi = [
             rotated[0] + v_t[0] * dt,
@@ -853,8 +865,7 @@ pub fn reduce(
                 } else {
                     &pairs.torque_j
                 };
-                fk += sign
-                    * DVec3::new(pairs.force[0][c], pairs.force[1][c], pairs.force[2][c]);
+                fk += sign * DVec3::new(pairs.force[0][c], pairs.force[1][c], pairs.force[2][c]);
                 tk += DVec3::new(tq[0][c], tq[1][c], tq[2][c]);
             }
             let (a, e) = (nl.wall_offsets[k] as usize, nl.wall_offsets[k + 1] as usize);

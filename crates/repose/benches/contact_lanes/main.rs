@@ -247,11 +247,18 @@ fn bench(a: &Args) -> Result<(), String> {
         }
         rebuild.push(t.elapsed().as_secs_f64() / a.reps as f64);
     }
-    let (s, l, r) = (median(scalar.clone()), median(lane.clone()), median(rebuild));
+    let (s, l, r) = (
+        median(scalar.clone()),
+        median(lane.clone()),
+        median(rebuild),
+    );
     let every = sim.world.step as f64 / sim.neighbors.builds.max(1) as f64;
     let per_step_own = l + r / every.max(1.0);
     let per_step_10 = l + r / 10.0;
-    println!("isa: {isa:?}; {} rounds of {} steps, medians per step:", a.rounds, a.reps);
+    println!(
+        "isa: {isa:?}; {} rounds of {} steps, medians per step:",
+        a.rounds, a.reps
+    );
     println!(
         "  scalar  {:8.1} us  {:6.2} M contacts/s   (rounds {:.1}-{:.1} us)",
         s * 1e6,
