@@ -52,8 +52,8 @@ def main() -> None:
                 "sim_name": "ball-on-plate",
                 "sigma_tol": 0.01,
             },
-            "calibration": {
-                "inference": {"ess_target": 0.3},
+            "inference": {
+                "Bayes_filter": {"ess_target": 0.3},
                 "sampling": {"max_num_components": 1, "random_state": 0},
             },
             "save_fig": -1,

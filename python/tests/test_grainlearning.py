@@ -2,6 +2,7 @@
 and with GrainLearning itself where it is installed."""
 
 import types
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -64,15 +65,19 @@ def test_a_response_the_run_does_not_give_fails_only_its_sample(balls, tmp_path)
 
 def test_grainlearning_calibrates_the_restitution_with_the_callback(balls, tmp_path):
     """GrainLearning 2.0.5 itself, where it is installed: two iterations over the restitution of
-    the balls on the plate, observed as the kinetic energy of a run with e = 0.7."""
+    the balls on the plate, observed as the kinetic energy and the highest ball's centre of a
+    0.15 s run with e = 0.7 (in 0.06 s no ball has reached the plate yet; GrainLearning scales its
+    errors by the spread of the observations, so it needs at least two that differ)."""
     gl = pytest.importorskip("grainlearning")
-    case = repose.Case.from_file(balls)
+    text = Path(balls).read_text().replace("duration = 0.06", "duration = 0.15")
+    text += '\n[[measurements]]\nname = "top"\nfield = "z"\nacross = "max"\n'
+    case = repose.Case.from_toml(text, base_dir=Path(balls).parent, name="balls")
     truth = case.copy()
     truth.set("interactions[glass,steel].restitution", 0.7)
-    observed = repose.run(truth, out=tmp_path / "truth", threads=1).summary["kinetic_energy"]
+    observed = repose.run(truth, out=tmp_path / "truth", threads=1).summary
     run_sim = repose.grainlearning.callback(
         case, parameters={"e": "interactions[glass,steel].restitution"},
-        responses=["kinetic_energy"], out=tmp_path / "gl", threads=1,
+        responses=["kinetic_energy", "measurements.top"], out=tmp_path / "gl", threads=1,
     )
     calibration = gl.BayesianCalibration.from_dict(
         {
@@ -82,20 +87,25 @@ def test_grainlearning_calibrates_the_restitution_with_the_callback(balls, tmp_p
                 "param_min": [0.3],
                 "param_max": [0.95],
                 "param_names": ["e"],
-                "num_samples": 6,
-                "obs_names": ["kinetic_energy"],
+                "num_samples": 8,
+                "obs_names": ["kinetic_energy", "top"],
                 "ctrl_name": "u",
-                "obs_data": [[observed]],
+                "obs_data": [[observed["kinetic_energy"]], [observed["measurements"]["top"]]],
                 "ctrl_data": [1.0],
                 "sim_name": "balls",
                 "sigma_tol": 0.01,
             },
-            "calibration": {
-                "inference": {"ess_target": 0.3},
+            "inference": {
+                "Bayes_filter": {"ess_target": 0.3},
                 "sampling": {"max_num_components": 1, "random_state": 0},
             },
             "save_fig": -1,
         }
     )
     calibration.run()
-    assert len(calibration.get_most_prob_params()) == 1
+    (e,) = calibration.get_most_prob_params()
+    assert run_sim.failures == []
+    # The truth is e = 0.7; the kinetic energy alone moves by a fifth between 0.5 and 0.7.
+    assert 0.6 <= e <= 0.8, e
+    # Each iteration's samples were run by repose, into folders of their own.
+    assert (tmp_path / "gl/iter1/sample0007/summary.json").exists()
