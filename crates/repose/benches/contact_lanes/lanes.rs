@@ -12,6 +12,10 @@
 //! products and sums in the same order, no fused multiply–add), so each contact's force and
 //! torques are the scalar law's bits; only the order of the sums per sphere differs.
 
+// Each lane loop indexes several arrays by the same lane `l` (and dimension `d`): written as
+// iterators the loops would hide the one index the vectoriser turns into a vector lane.
+#![allow(clippy::needless_range_loop)]
+
 use glam::DVec3;
 use repose_dem::contact::{
     ContactHistory, ContactModel, Rolling, RollingLever, RollingNormalForce, RollingOmega,
