@@ -296,7 +296,7 @@ mod tests {
     }
 
     /// Torque-free asymmetric body spun near its major axis: |L| is fixed in the world and the
-    /// kinetic energy is conserved (validation.md §8.2: standard integrator checks).
+    /// kinetic energy is conserved (the standard checks of a rotation integrator).
     #[test]
     fn torque_free_major_axis_conserves_energy_and_momentum() {
         let inertia = DVec3::new(1.0, 2.0, 3.0);

@@ -1,11 +1,13 @@
 //! Time-step criteria.
 //!
-//! Rayleigh time (LIGGGHTS `fix check/timestep/gran`; EDEM "Selecting a time step"; repose
-//! validation.md §2): `T_R = π·R·sqrt(ρ/G)/(0.1631·ν + 0.8766)`, `G = E/(2(1 + ν))`, for the
-//! smallest sphere of each material. EDEM's normal range is 10–40 % of T_R (20 % recommended for
-//! dense packings); repose's `"auto"` step is a fraction (default 0.2) of the smallest T_R.
+//! Rayleigh time (LIGGGHTS `fix check/timestep/gran`; EDEM "Selecting a time step"; checked in
+//! docs/validation.md, Tier 1): `T_R = π·R·sqrt(ρ/G)/(0.1631·ν + 0.8766)`, `G = E/(2(1 + ν))`,
+//! for the smallest sphere of each material. EDEM's normal range is 10–40 % of T_R (20 %
+//! recommended for dense packings); repose's `"auto"` step is a fraction (default 0.2) of the
+//! smallest T_R.
 //!
-//! Hertz contact duration (validation.md §2): `t_c = 2.868266·(m*²/(R*·E*²·v))^{1/5}`.
+//! Hertz contact duration (Hertz theory; LIGGGHTS' "Hertz time" rounds the constant to 2.87):
+//! `t_c = 2.868266·(m*²/(R*·E*²·v))^{1/5}`.
 
 use crate::material::Material;
 
@@ -31,8 +33,9 @@ pub fn hertz_contact_time(
 mod tests {
     use super::*;
 
-    /// validation.md §2: Rayleigh time of glass (E 48 GPa, ν 0.2, ρ 2800) spheres of R = 10 mm
-    /// is 1.293e-5 s; of Al oxide (380 GPa, 0.23, 4000) spheres of R = 2.5 mm 1.383e-6 s.
+    /// The formula above for Chung & Ooi's materials: the Rayleigh time of glass (E 48 GPa,
+    /// ν 0.2, ρ 2800) spheres of R = 10 mm is 1.293e-5 s; of Al oxide (380 GPa, 0.23, 4000)
+    /// spheres of R = 2.5 mm 1.383e-6 s.
     #[test]
     fn rayleigh_time_reference_values() {
         let glass = Material {
@@ -51,7 +54,7 @@ mod tests {
         assert!((rayleigh_time(&alumina, 2.5e-3) / 1.383e-6 - 1.0).abs() < 1e-3);
     }
 
-    /// validation.md §1.2: Chung & Ooi test 1, glass: t_c = 4.0340e-5 s.
+    /// Chung & Ooi (2011) test 1, glass, by Hertz theory: t_c = 4.0340e-5 s.
     #[test]
     fn hertz_contact_time_reference_value() {
         let t = hertz_contact_time(5.8643e-3, 5e-3, 2.5e10, 20.0);

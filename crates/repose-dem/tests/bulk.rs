@@ -24,7 +24,7 @@ fn box_walls(w: &mut repose_dem::world::World, half: f64) {
 }
 
 /// Hertz elastic energy `(8/15)E*√R*·δ^{5/2}` of every overlapping pair and sphere–wall contact
-/// (validation.md §2).
+/// (Hertz theory).
 fn elastic_energy(sim: &Simulation) -> f64 {
     let w = &sim.world;
     let s = &w.spheres;

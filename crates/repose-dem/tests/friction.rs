@@ -1,7 +1,7 @@
 //! Tier-1 validation: tangential and rolling friction on single spheres.
 //! References: Chung & Ooi (2011) tests 4, 6 and 7 in the gross-sliding regime (rigid-body impulse
-//! theory, validation.md §1.3); MFiX DEM04 slip-to-roll (Garg et al. 2012, validation.md §7.1);
-//! constant-torque rolling deceleration (5/7)μ_r·g (validation.md §4.4); static Hertz overlap.
+//! theory); MFiX DEM04 slip-to-roll (Garg et al. 2012);
+//! constant-torque rolling deceleration (5/7)μ_r·g; static Hertz overlap.
 
 mod common;
 use common::*;
@@ -12,7 +12,7 @@ const ALUMINA: (f64, f64, f64) = (4000.0, 3.8e11, 0.23);
 
 /// Chung & Ooi test 4 (Al oxide R = 2.5 mm, 3.9 m/s, μ = 0.092 on a rigid plane): in the sliding
 /// regime θ ≥ 32.5°, `e_t = 1 − μ(1+e)/tanθ` and `ω' = 2.5·μ(1+e)·v_n/R` from the impulse
-/// (validation.md §1.3; e = 0.98 gives e_t 0.7829, 0.8948, 0.9679 and ω' 544.22, 355.21, 123.36
+/// (e = 0.98 gives e_t 0.7829, 0.8948, 0.9679 and ω' 544.22, 355.21, 123.36
 /// rad/s at 40°, 60°, 80°). The contact slides throughout, so the no-slip law is exact to the
 /// time-step error and the δ/2 lever correction (≤ 0.2 %); tolerance 0.5 %.
 ///
@@ -89,7 +89,7 @@ fn chung_ooi_4_oblique_impact_sliding_regime() {
 
 /// Chung & Ooi test 6 (Al alloy R = 0.1 m, v_n = 0.2 m/s, μ = 0.4, e = 0.5, spinning ω0 with no
 /// tangential translation): sliding for ω0 ≥ 4.2 rad/s with β = χ − 1, ω' = ω0 − 3 rad/s and a
-/// final tangential speed of μ(1+e)v_n = 0.12 m/s (validation.md §1.3).
+/// final tangential speed of μ(1+e)v_n = 0.12 m/s.
 #[test]
 fn chung_ooi_6_spinning_sphere_sliding_regime() {
     for omega0 in [7.0, 14.0, 21.0] {
@@ -226,7 +226,7 @@ fn launch_on_plate(
 }
 
 /// MFiX DEM04: launched without spin at u0 on a plate with friction μ, the sphere slides with
-/// du/dt = −μg until t_s = 2u0/(7μg), then rolls at 5u0/7 (validation.md §7.1: u0 = 1 m/s,
+/// du/dt = −μg until t_s = 2u0/(7μg), then rolls at 5u0/7 (MFiX's case: u0 = 1 m/s,
 /// μ = 0.3 → t_s = 0.09708 s). Tolerances: 1 % on t_s and 0.2 % on the rolling speed.
 #[test]
 fn slip_then_roll_at_five_sevenths() {
@@ -242,7 +242,7 @@ fn slip_then_roll_at_five_sevenths() {
 }
 
 /// Constant-torque rolling friction: once rolling, the sphere decelerates at (5/7)μ_r·g and stops
-/// after 7v²/(10μ_r·g) (validation.md §4.4) — within 2 % (the issue's), for both readings of ω̂
+/// after 7v²/(10μ_r·g) — within 2 % (the issue's), for both readings of ω̂
 /// (against a wall they coincide).
 #[test]
 fn rolling_friction_stopping_distance() {

@@ -1,6 +1,6 @@
 //! Tier-1 validation: single normal impacts against Hertz theory and restitution.
 //! References: Chung & Ooi (2011) Granular Matter 13:643, tests 1–3, with the closed-form
-//! numbers of repose `validation.md` §1.2 and §3.3.
+//! numbers of Hertz theory and the damping's exact restitution (docs/models/contact.md).
 
 mod common;
 use common::*;
@@ -124,7 +124,7 @@ fn impact(
 }
 
 /// Chung & Ooi test 1: two glass spheres R = 10 mm at ±10 m/s; δ_max 2.7411e-4 m,
-/// F_max 1.0697e4 N, t_c 4.0340e-5 s (validation.md §1.2). Tolerance 1 % (the issue's).
+/// F_max 1.0697e4 N, t_c 4.0340e-5 s (Hertz theory). Tolerance 1 % (the issue's).
 #[test]
 fn chung_ooi_1_glass_spheres() {
     let glass = material("glass", 2800.0, 4.8e10, 0.2);
@@ -175,7 +175,7 @@ fn chung_ooi_2_sphere_on_rigid_plane() {
 
 /// Chung & Ooi test 3 (Al oxide R = 2.5 mm onto a rigid plane at 3.9 m/s) swept over e, and the
 /// same for two spheres: the rebound equals the input restitution within 1 %. With the normal
-/// force kept ≥ 0 (the default) this needs the corrected damping of validation.md §3.3; with
+/// force kept ≥ 0 (the default) this needs the corrected damping of docs/models/contact.md; with
 /// attractive damping allowed, EDEM's closed form is exact.
 #[test]
 fn chung_ooi_3_restitution_sweep() {

@@ -1,7 +1,7 @@
 //! Tier-2 validation: single rigid multisphere bodies (the paper's pellets are chains of
-//! overlapping 6 mm spheres). References: torque-free rigid-body motion (conservation of L and E,
-//! validation.md §8.2); statics (contact forces balance the weight); Coulomb sliding on an incline
-//! (a = g(sinθ − μcosθ), validation.md §4.4); restitution of a flat landing.
+//! overlapping 6 mm spheres). References: torque-free rigid-body motion (conservation of L and E);
+//! statics (contact forces balance the weight); Coulomb sliding on an incline
+//! (a = g(sinθ − μcosθ)); restitution of a flat landing.
 
 mod common;
 use common::*;

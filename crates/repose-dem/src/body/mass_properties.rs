@@ -24,7 +24,7 @@
 //!   two successive refinements.
 //!
 //! Codes in use do this by Monte-Carlo sampling (LIGGGHTS `fix particletemplate/multisphere`) or
-//! by a voxel grid (Yade `Clump::updateProperties`), see `validation.md` §8.1; the line method is
+//! by a voxel grid (Yade `Clump::updateProperties`); the line method is
 //! exact along z, so it converges faster than counting voxels or random points.
 
 use glam::{DMat3, DQuat, DVec3};
@@ -621,7 +621,7 @@ mod tests {
         assert!(mat_rel(p.inertia, DMat3::IDENTITY * (0.4 * v * r * r)) < 1e-12);
     }
 
-    /// validation.md §8.1: two spheres R = 1, centre distance 1: V = 9π/4 = 7.0685834706,
+    /// The lens formula: two spheres R = 1, centre distance 1: V = 9π/4 = 7.0685834706,
     /// I_axis = 3.0041479750, I_trans(COM) = 5.2130803096, exact (collinear) method.
     #[test]
     fn two_spheres_collinear_reference() {
@@ -643,7 +643,7 @@ mod tests {
         assert!((axial - closed).abs() < 1e-12);
     }
 
-    /// validation.md §8.1 with the general (line) method forced: within 1e-3 relative (it reaches
+    /// The same lens with the general (line) method forced: within 1e-3 relative (it reaches
     /// about 1e-5).
     #[test]
     fn two_spheres_general_method() {
@@ -661,7 +661,7 @@ mod tests {
         assert!(rel(DVec3::Z.dot(p.inertia * DVec3::Z), 5.213_080_309_6) < 1e-3);
     }
 
-    /// validation.md §8.1: 5 spheres r = 3 mm, spacing 3 mm, ρ = 1200 kg/m³: V = 4.241150e-7 m³,
+    /// A chain, closed form: 5 spheres r = 3 mm, spacing 3 mm, ρ = 1200 kg/m³: V = 4.241150e-7 m³,
     /// m = 5.089380e-4 kg, I_axis = 2.038297e-9 kg·m², I_trans = 1.247789e-8 kg·m².
     #[test]
     fn five_sphere_pellet_reference() {

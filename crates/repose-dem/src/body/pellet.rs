@@ -498,7 +498,7 @@ mod tests {
         assert_eq!(one.sphere_centres(), vec![(DVec3::ZERO, 3e-3)]);
     }
 
-    /// Union volume equals the closed form (validation.md §8.1: n = 5, r = s = 3 mm: 5πr³).
+    /// Union volume equals the closed form (n = 5, r = s = 3 mm: 5πr³).
     #[test]
     fn volume_matches_closed_form() {
         for n in [2, 3, 5, 8] {

@@ -1,6 +1,6 @@
 //! Constant directional rolling torque, the paper's eq. 9: `M_r = −μ_r·R_i·|F_n|·ω̂`.
 //!
-//! The codes read eq. 9 differently (repose validation.md §4):
+//! The codes read eq. 9 differently:
 //! - EDEM "standard rolling friction": ω̂ is the unit angular velocity of *each body itself*, and
 //!   `R_i` the distance from the contact point to that body's centre of mass; each body of the
 //!   pair gets its own torque ([`RollingOmega::Own`]).

@@ -9,7 +9,7 @@
 //! `ζ = −β ≥ 0`, the dashpot coefficient is `γ_n = 2·sqrt(5/6)·ζ·sqrt(S_n·m*)`.
 //!
 //! Substituting `u = δ^{5/4}`, `dτ = δ^{1/4}dt` turns `m*δ'' + γ_n δ' + (4/3)E*√R* δ^{3/2} = 0`
-//! into a *linear* oscillator with damping ratio exactly ζ (repose `validation.md` §3.3), so an
+//! into a *linear* oscillator with damping ratio exactly ζ (checked by RK4 in the tests), so an
 //! impact whose contact may end with a slight pull rebounds with exactly `e`, at any speed.
 //! Real contacts do not pull: repose keeps `F_n ≥ 0` by default. The rebound then ends when the
 //! force first reaches zero, earlier than `δ = 0`, and `e_out > e` (0.5503 for e = 0.5). The problem
@@ -104,8 +104,8 @@ pub fn clamped_restitution(zeta: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// validation.md §3.3: with the force kept non-negative, EDEM's ζ(e) rebounds higher.
-    /// Reference values from an RK4 integration of the same equation (table in §3.3).
+    /// With the force kept non-negative, EDEM's ζ(e) rebounds higher.
+    /// Reference values from an RK4 integration of the same equation.
     #[test]
     fn clamped_rebound_matches_reference_table() {
         let table = [

@@ -3,7 +3,7 @@
 //! `F_s^e = −μ_s·F_n^e·[1 − (1 − min(δ_t, δ_t,max)/δ_t,max)^{3/2}]·t̂` (eq. 6, with the ratio
 //! inside the power that the print dropped), `δ_t = |ξ|`, `t̂ = ξ/|ξ|`;
 //! `δ_t,max = μ_s·δ_n·E*/(4G*)`, which for identical materials is the paper's eq. 8,
-//! `μ_s(2 − ν)/(2(1 − ν))·δ_n` (validation.md §6);
+//! `μ_s(2 − ν)/(2(1 − ν))·δ_n`;
 //! `F_s^d = −C_t·(6·μ_s·m*·F_n^e·sqrt(1 − min(δ_t, δ_t,max)/δ_t,max)/δ_t,max)^{1/2}·v_t` (eq. 7).
 //! The tangent stiffness of eq. 6 at zero displacement is `3μ_sF_n^e/(2δ_t,max) = 8G*a`, the
 //! no-slip stiffness, so the two laws agree for small displacements. This is the path-independent
@@ -64,7 +64,7 @@ mod tests {
     use super::super::test_support::*;
     use super::*;
 
-    /// validation.md §6: for identical materials δ_t,max = μ·δ_n·(2 − ν)/(2(1 − ν)) (paper eq. 8),
+    /// For identical materials δ_t,max = μ·δ_n·(2 − ν)/(2(1 − ν)) (paper eq. 8),
     /// and the force reaches μ·F_n exactly there.
     #[test]
     fn full_sliding_at_delta_t_max() {

@@ -5,7 +5,8 @@
 //! accumulated as `ξ += v_t·dt` after rotating the previous ξ onto the current tangent plane.
 //! At the Coulomb limit the force is `μ_s·F_n` along the trial force and ξ is reset to the spring
 //! displacement that carries that force (LAMMPS `pair granular`; LIGGGHTS `tangential history`).
-//! Sources: EDEM help, "Hertz-Mindlin (no slip) model"; Mindlin (1949); repose validation.md §3.
+//! Sources: EDEM help, "Hertz-Mindlin (no slip) model"; Mindlin (1949). Checked in
+//! docs/validation.md, Tier 1.
 
 use glam::DVec3;
 
