@@ -30,6 +30,7 @@ use crate::document::{index, join};
 use crate::errors::{CaseError, ErrorKind};
 use crate::experiment::{ExpandInputs, Experiment};
 use crate::files::InputFile;
+use crate::problems::{Problems, num};
 use crate::read::Partial;
 use crate::schema::{
     Base, CaseFile, Contact, ContactMassChoice, CylinderBase, DEFAULT_BORDER_HEIGHT, MixSpec,
@@ -38,7 +39,6 @@ use crate::schema::{
     TimeStep, WallSpec,
 };
 use crate::units::{Length, si3};
-use crate::validate::{Problems, num};
 
 /// Steps between NaN and wall-removal checks.
 pub const CHECK_EVERY: u64 = 100;

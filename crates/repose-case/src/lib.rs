@@ -55,6 +55,8 @@ pub mod stl;
 pub mod units;
 
 mod document;
+mod mix;
+mod problems;
 mod read;
 mod validate;
 
@@ -188,7 +190,7 @@ fn parse_labelled(
             errors: vec![error],
         });
     }
-    let mut problems = validate::Problems::new(&doc);
+    let mut problems = problems::Problems::new(&doc);
     let partial = read::read(&doc, &mut problems.errors);
     validate::check_ranges(&partial, &mut problems);
     validate::check_references(&partial, &mut problems);

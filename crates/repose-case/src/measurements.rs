@@ -20,10 +20,11 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::document::{index, join};
 use crate::errors::ErrorKind;
+use crate::problems::{Problems, exact};
 use crate::read::Partial;
 use crate::schema::RegionSpec;
 use crate::units::{Length, Time};
-use crate::validate::{Problems, check_region, exact, reference};
+use crate::validate::{check_region, reference};
 
 /// Default interval between samples [s].
 pub const DEFAULT_EVERY: f64 = 1e-3;

@@ -22,8 +22,8 @@ use repose_dem::world::World;
 use crate::build::NewFactory;
 use crate::document::{index, join};
 use crate::errors::ErrorKind;
+use crate::problems::{Problems, num};
 use crate::schema::ParticleFileSpec;
-use crate::validate::{Problems, num};
 
 /// The limit where the memory available cannot be read (not Linux): 1 TiB, more than a
 /// workstation has, so that only an absurd case is refused there [bytes].

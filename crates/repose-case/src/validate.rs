@@ -3,9 +3,12 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use crate::document::{Document, index, join};
-use crate::errors::{CaseError, ErrorKind, nearest};
+use crate::document::{index, join};
+use crate::errors::{ErrorKind, nearest};
 use crate::experiment::Chosen;
+use crate::experiment::checks::{check_duration, check_rest};
+use crate::mix::check_mix;
+use crate::problems::{Problems, exact, num, positive};
 use crate::read::Partial;
 use crate::schema::{
     Base, FunnelReposeSpec, MAX_PELLET_SPHERES, MixSpec, PELLET_TARGET_KEYS, PelletSpec,
@@ -13,186 +16,34 @@ use crate::schema::{
     WALL_GEOMETRY_KEYS,
 };
 
-/// Problems and warnings found so far.
-pub(crate) struct Problems<'d, 'a> {
-    pub doc: &'d Document<'a>,
-    pub errors: Vec<CaseError>,
-    pub warnings: Vec<CaseError>,
-}
-
-impl<'d, 'a> Problems<'d, 'a> {
-    pub(crate) fn new(doc: &'d Document<'a>) -> Self {
-        Self {
-            doc,
-            errors: Vec::new(),
-            warnings: Vec::new(),
-        }
-    }
-
-    /// Records a problem at `key`.
-    pub(crate) fn error(
-        &mut self,
-        kind: ErrorKind,
-        key: impl Into<String>,
-        message: impl Into<String>,
-        hint: impl Into<Option<String>>,
-    ) {
-        let mut e = self.doc.error(kind, key, message);
-        e.hint = hint.into();
-        self.errors.push(e);
-    }
-
-    /// Records a warning at `key`.
-    pub(crate) fn warn(
-        &mut self,
-        key: impl Into<String>,
-        message: impl Into<String>,
-        hint: impl Into<Option<String>>,
-    ) {
-        let mut e = self.doc.error(ErrorKind::OutOfRange, key, message);
-        e.hint = hint.into();
-        self.warnings.push(e);
-    }
-
-    /// Refuses `value` at `key` unless `ok`; `range` describes the allowed values.
-    pub(crate) fn range(
-        &mut self,
-        ok: bool,
-        key: String,
-        value: f64,
-        range: &str,
-        hint: Option<&str>,
-    ) {
-        if !ok {
-            self.error(
-                ErrorKind::OutOfRange,
-                key.clone(),
-                format!(
-                    "{} = {} is out of range: it must be {range}",
-                    last(&key),
-                    exact(value)
-                ),
-                hint.map(str::to_string),
-            );
-        }
-    }
-
-    /// Refuses a direction that is zero or not finite.
-    fn direction(&mut self, v: [f64; 3], key: String) {
-        let finite = v.iter().all(|x| x.is_finite());
-        if !finite || v.iter().all(|&x| x == 0.0) {
-            self.error(
-                ErrorKind::OutOfRange,
-                key,
-                format!(
-                    "the direction [{}, {}, {}] is {}",
-                    exact(v[0]),
-                    exact(v[1]),
-                    exact(v[2]),
-                    if finite { "zero" } else { "not finite" }
-                ),
-                Some(
-                    "give a non-zero direction, like [0, 0, 1]; its length does not matter".into(),
-                ),
-            );
-        }
-    }
-}
-
-/// The last segment of a key path.
-fn last(key: &str) -> &str {
-    key.rsplit('.').next().unwrap_or(key)
-}
-
-fn ordinary(a: f64) -> bool {
-    a == 0.0 || !a.is_finite() || (1e-3..1e6).contains(&a)
-}
-
-/// A derived number for messages, to four significant digits: plain for ordinary magnitudes, in
-/// exponent form otherwise.
-pub(crate) fn num(x: f64) -> String {
-    let trim = |s: String| {
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        }
-    };
-    if ordinary(x.abs()) {
-        let decimals = if x == 0.0 || !x.is_finite() {
-            0
-        } else {
-            (3 - x.abs().log10().floor() as i32).max(0) as usize
-        };
-        trim(format!("{x:.decimals$}"))
-    } else {
-        let s = format!("{x:.3e}");
-        let (mantissa, exponent) = s.split_once('e').unwrap_or((&s, "0"));
-        format!("{}e{exponent}", trim(mantissa.to_string()))
-    }
-}
-
-/// A value as the user gave it (every digit), in exponent form for tiny and huge magnitudes.
-pub(crate) fn exact(x: f64) -> String {
-    if ordinary(x.abs()) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
-}
-
-pub(crate) fn positive(x: f64) -> bool {
-    x > 0.0 && x.is_finite()
-}
-
-pub(crate) fn non_negative(x: f64) -> bool {
-    x >= 0.0 && x.is_finite()
-}
-
-fn fraction(x: f64) -> bool {
-    x > 0.0 && x <= 1.0
-}
-
 /// Checks every value against its physical range.
 pub(crate) fn check_ranges(p: &Partial, out: &mut Problems<'_, '_>) {
     if let Some(s) = &p.simulation {
-        out.range(
-            positive(s.duration.si()),
-            "simulation.duration".into(),
-            s.duration.si(),
-            "> 0 (s)",
-            None,
-        );
+        out.positive("simulation.duration", s.duration.si(), "s", None);
         if let TimeStep::Fixed(dt) = s.time_step {
-            out.range(
-                positive(dt.si()),
-                "simulation.time_step".into(),
+            out.positive(
+                "simulation.time_step",
                 dt.si(),
-                "> 0 (s)",
+                "s",
                 Some("or use time_step = \"auto\""),
             );
         }
-        out.range(
-            fraction(s.time_step_fraction),
-            "simulation.time_step_fraction".into(),
+        out.fraction(
+            "simulation.time_step_fraction",
             s.time_step_fraction,
-            "in (0, 1]",
             Some("0.1 to 0.4 is usual; 0.2 is the default"),
         );
         if let Some(skin) = s.skin {
-            out.range(
-                positive(skin.si()),
-                "simulation.skin".into(),
+            out.positive(
+                "simulation.skin",
                 skin.si(),
-                "> 0 (m)",
+                "m",
                 Some("leave it out for 0.1 × the smallest sphere diameter"),
             );
         }
-        out.range(
-            fraction(s.max_overlap_fraction),
-            "simulation.max_overlap_fraction".into(),
+        out.fraction(
+            "simulation.max_overlap_fraction",
             s.max_overlap_fraction,
-            "in (0, 1]",
             None,
         );
         if let Some(r) = &s.resting {
@@ -205,19 +56,15 @@ pub(crate) fn check_ranges(p: &Partial, out: &mut Problems<'_, '_>) {
                     Some("leave `resting` out where a wall_force measurement matters".to_string()),
                 );
             }
-            let wake = r.wake_speed.map(|w| ("wake_speed", w.si(), "> 0 (m/s)"));
-            for (name, v, range) in [
-                ("speed", r.speed.si(), "> 0 (m/s)"),
-                ("after", r.after.si(), "> 0 (s)"),
-            ]
-            .into_iter()
-            .chain(wake)
+            let wake = r.wake_speed.map(|w| ("wake_speed", w.si(), "m/s"));
+            for (name, v, unit) in [("speed", r.speed.si(), "m/s"), ("after", r.after.si(), "s")]
+                .into_iter()
+                .chain(wake)
             {
-                out.range(
-                    positive(v),
+                out.positive(
                     format!("simulation.resting.{name}"),
                     v,
-                    range,
+                    unit,
                     Some("leave it out for the default (docs/case-file.md, \"Resting particles\")"),
                 );
             }
@@ -225,13 +72,7 @@ pub(crate) fn check_ranges(p: &Partial, out: &mut Problems<'_, '_>) {
     }
     if let Some(c) = &p.contact {
         if let Some(d) = c.rolling_damping {
-            out.range(
-                non_negative(d),
-                "contact.rolling_damping".into(),
-                d,
-                ">= 0",
-                None,
-            );
+            out.non_negative("contact.rolling_damping", d, "", None);
             if c.rolling != RollingChoice::Epsd {
                 out.warn(
                     "contact.rolling_damping",
@@ -241,13 +82,7 @@ pub(crate) fn check_ranges(p: &Partial, out: &mut Problems<'_, '_>) {
             }
         }
         if let Some(d) = c.tangential_damping {
-            out.range(
-                non_negative(d),
-                "contact.tangential_damping".into(),
-                d,
-                ">= 0",
-                None,
-            );
+            out.non_negative("contact.tangential_damping", d, "", None);
             if c.tangential != TangentialChoice::MindlinDeresiewicz {
                 out.warn(
                     "contact.tangential_damping",
@@ -260,18 +95,11 @@ pub(crate) fn check_ranges(p: &Partial, out: &mut Problems<'_, '_>) {
     }
     for (name, m) in &p.materials {
         let key = join("materials", name);
-        out.range(
-            positive(m.density.si()),
-            join(&key, "density"),
-            m.density.si(),
-            "> 0 (kg/m^3)",
-            None,
-        );
-        out.range(
-            positive(m.youngs_modulus.si()),
+        out.positive(join(&key, "density"), m.density.si(), "kg/m^3", None);
+        out.positive(
             join(&key, "youngs_modulus"),
             m.youngs_modulus.si(),
-            "> 0 (Pa)",
+            "Pa",
             None,
         );
         let nu = m.poisson_ratio;
@@ -285,29 +113,25 @@ pub(crate) fn check_ranges(p: &Partial, out: &mut Problems<'_, '_>) {
     }
     for (i, it) in &p.interactions {
         let key = index("interactions", *i);
-        out.range(
-            it.restitution > 0.0 && it.restitution <= 1.0,
+        out.fraction(
             join(&key, "restitution"),
             it.restitution,
-            "in (0, 1]",
             Some(if it.restitution > 1.0 {
                 "above 1 an impact would gain energy; 1 is a perfectly elastic one"
             } else {
                 "0 would need infinite damping; use a small value such as 0.01 for a dead impact"
             }),
         );
-        out.range(
-            non_negative(it.sliding_friction),
+        out.non_negative(
             join(&key, "sliding_friction"),
             it.sliding_friction,
-            ">= 0",
+            "",
             None,
         );
-        out.range(
-            non_negative(it.rolling_friction),
+        out.non_negative(
             join(&key, "rolling_friction"),
             it.rolling_friction,
-            ">= 0",
+            "",
             None,
         );
     }
@@ -431,13 +255,7 @@ pub(crate) fn check_ranges(p: &Partial, out: &mut Problems<'_, '_>) {
             check_output(out, "output.vtk", v.every.si(), "folder", &v.folder, "vtk");
         }
         if let Some(c) = &o.checkpoint {
-            out.range(
-                positive(c.every.si()),
-                "output.checkpoint.every".into(),
-                c.every.si(),
-                "> 0 (s)",
-                None,
-            );
+            out.positive("output.checkpoint.every", c.every.si(), "s", None);
         }
     }
 }
@@ -452,7 +270,7 @@ fn check_output(
     path: &str,
     default: &str,
 ) {
-    out.range(positive(every), join(key, "every"), every, "> 0 (s)", None);
+    out.positive(join(key, "every"), every, "s", None);
     let path_key = join(key, path_key);
     if path.trim().is_empty() {
         let what = if path_key.ends_with("folder") {
@@ -489,11 +307,10 @@ fn check_pellet(name: &str, pellet: &PelletSpec, out: &mut Problems<'_, '_>) {
             Some("the paper's pellets have 2 to 8 spheres".to_string()),
         );
     }
-    out.range(
-        positive(pellet.sphere_diameter.si()),
+    out.positive(
         join(&key, "sphere_diameter"),
         pellet.sphere_diameter.si(),
-        "> 0 (m)",
+        "m",
         Some("the paper's spheres are 6 mm"),
     );
     let targets = pellet.target_keys();
@@ -529,13 +346,7 @@ fn check_pellet(name: &str, pellet: &PelletSpec, out: &mut Problems<'_, '_>) {
     ] {
         if let Some(v) = v {
             let unit = if k.ends_with("volume") { "m^3" } else { "m" };
-            out.range(
-                positive(v),
-                join(&key, k),
-                v,
-                &format!("> 0 ({unit})"),
-                None,
-            );
+            out.positive(join(&key, k), v, unit, None);
         }
     }
     if pellet.pellet_diameter.is_some() && !pellet.uses_pellet_diameter() {
@@ -553,20 +364,8 @@ pub(crate) fn check_region(key: &str, r: &RegionSpec, out: &mut Problems<'_, '_>
         RegionSpec::Cylinder(c) => {
             let k = join(key, "cylinder");
             out.direction(c.axis, join(&k, "axis"));
-            out.range(
-                positive(c.radius.si()),
-                join(&k, "radius"),
-                c.radius.si(),
-                "> 0 (m)",
-                None,
-            );
-            out.range(
-                positive(c.length.si()),
-                join(&k, "length"),
-                c.length.si(),
-                "> 0 (m)",
-                None,
-            );
+            out.positive(join(&k, "radius"), c.radius.si(), "m", None);
+            out.positive(join(&k, "length"), c.length.si(), "m", None);
         }
         RegionSpec::Box(b) => {
             let k = join(key, "box");
@@ -587,62 +386,6 @@ pub(crate) fn check_region(key: &str, r: &RegionSpec, out: &mut Problems<'_, '_>
                 );
             }
         }
-    }
-}
-
-/// Checks a mix of shapes: at least one entry, fractions > 0, given for every entry of a mix of
-/// several.
-pub(crate) fn check_mix(key: &str, mix: &[MixSpec], out: &mut Problems<'_, '_>) {
-    let key = join(key, "mix");
-    if mix.is_empty() {
-        out.error(
-            ErrorKind::OutOfRange,
-            key.clone(),
-            "the mix is empty, so there is nothing to insert",
-            Some("mix = [{ shape = \"...\", material = \"...\" }]".to_string()),
-        );
-        return;
-    }
-    let mut total = 0.0;
-    let mut all = true;
-    for (k, m) in mix.iter().enumerate() {
-        let at = index(&key, k);
-        match m.fraction {
-            Some(f) => {
-                out.range(
-                    positive(f),
-                    join(&at, "fraction"),
-                    f,
-                    "> 0",
-                    Some("the fractions are shares by number, normalised over the mix; leave out a shape that is not wanted"),
-                );
-                total += f;
-            }
-            None if mix.len() > 1 => {
-                all = false;
-                out.error(
-                    ErrorKind::MissingKey,
-                    join(&at, "fraction"),
-                    format!(
-                        "missing key `fraction` in {at}: a mix of {} shapes needs a fraction for each",
-                        mix.len()
-                    ),
-                    Some("fraction = 0.25 (shares by number; they are normalised)".to_string()),
-                );
-            }
-            None => total += 1.0,
-        }
-    }
-    let usual = |t: f64| (t - 1.0).abs() <= 1e-3 || (t - 100.0).abs() <= 1e-1;
-    if all && total.is_finite() && total > 0.0 && mix.len() > 1 && !usual(total) {
-        out.warn(
-            key,
-            format!(
-                "the fractions sum to {}; they are normalised to 1",
-                num(total)
-            ),
-            Some("check for a typo if they were meant to sum to 1".to_string()),
-        );
     }
 }
 
@@ -689,31 +432,13 @@ fn check_factory(i: usize, f: &crate::schema::FactorySpec, out: &mut Problems<'_
         _ => {}
     }
     if let Some(r) = f.rate {
-        out.range(
-            positive(r.si()),
-            join(&key, "rate"),
-            r.si(),
-            "> 0 (particles per second)",
-            None,
-        );
+        out.positive(join(&key, "rate"), r.si(), "particles per second", None);
     }
     if let Some(t) = f.at {
-        out.range(
-            non_negative(t.si()),
-            join(&key, "at"),
-            t.si(),
-            ">= 0 (s)",
-            None,
-        );
+        out.non_negative(join(&key, "at"), t.si(), "s", None);
     }
     if let Some(t) = f.start {
-        out.range(
-            non_negative(t.si()),
-            join(&key, "start"),
-            t.si(),
-            ">= 0 (s)",
-            None,
-        );
+        out.non_negative(join(&key, "start"), t.si(), "s", None);
         if f.rate.is_none() {
             out.error(
                 ErrorKind::OutOfRange,
@@ -778,7 +503,7 @@ fn check_funnel(f: &FunnelReposeSpec, p: &Partial, out: &mut Problems<'_, '_>) {
     let key = "experiment.funnel_repose";
     let k = |name: &str| join(key, name);
     let length = |out: &mut Problems<'_, '_>, name: &str, v: f64, hint: Option<&str>| {
-        out.range(positive(v), k(name), v, "> 0 (m)", hint);
+        out.positive(k(name), v, "m", hint);
     };
     length(
         out,
@@ -821,36 +546,17 @@ fn check_funnel(f: &FunnelReposeSpec, p: &Partial, out: &mut Problems<'_, '_>) {
             "the height of the cone; the default 130 mm puts the wall about 30° from the vertical",
         ),
     );
-    out.range(
-        non_negative(f.outlet_tube_length.si()),
+    out.non_negative(
         k("outlet_tube_length"),
         f.outlet_tube_length.si(),
-        ">= 0 (m)",
+        "m",
         Some("0 for no tube"),
     );
     let g = &f.generator;
     let gk = k("generator");
-    out.range(
-        positive(g.radius.si()),
-        join(&gk, "radius"),
-        g.radius.si(),
-        "> 0 (m)",
-        None,
-    );
-    out.range(
-        positive(g.height.si()),
-        join(&gk, "height"),
-        g.height.si(),
-        "> 0 (m)",
-        None,
-    );
-    out.range(
-        non_negative(g.gap.si()),
-        join(&gk, "gap"),
-        g.gap.si(),
-        ">= 0 (m)",
-        None,
-    );
+    out.positive(join(&gk, "radius"), g.radius.si(), "m", None);
+    out.positive(join(&gk, "height"), g.height.si(), "m", None);
+    out.non_negative(join(&gk, "gap"), g.gap.si(), "m", None);
     if positive(inlet) && positive(g.radius.si()) && g.radius.si() >= 0.5 * inlet {
         out.error(
             ErrorKind::OutOfRange,
@@ -875,13 +581,7 @@ fn check_funnel(f: &FunnelReposeSpec, p: &Partial, out: &mut Problems<'_, '_>) {
             Some("the paper uses 1000 to 2500".to_string()),
         );
     }
-    out.range(
-        positive(f.rate.si()),
-        k("rate"),
-        f.rate.si(),
-        "> 0 (pellets per second)",
-        None,
-    );
+    out.positive(k("rate"), f.rate.si(), "pellets per second", None);
     check_mix(key, &f.mix, out);
     if f.wall_material.trim().is_empty() {
         out.error(
@@ -898,7 +598,7 @@ fn check_funnel(f: &FunnelReposeSpec, p: &Partial, out: &mut Problems<'_, '_>) {
         ("settle_time_limit", f.settle_time_limit.si()),
     ];
     for (name, v) in limits {
-        out.range(positive(v), k(name), v, "> 0 (s)", None);
+        out.positive(k(name), v, "s", None);
     }
     check_duration(
         key,
@@ -941,50 +641,20 @@ fn check_wall(i: usize, w: &crate::schema::WallSpec, out: &mut Problems<'_, '_>)
     if let Some(g) = &w.disk {
         let k = join(&key, "disk");
         out.direction(g.normal, join(&k, "normal"));
-        out.range(
-            positive(g.radius.si()),
-            join(&k, "radius"),
-            g.radius.si(),
-            "> 0 (m)",
-            None,
-        );
+        out.positive(join(&k, "radius"), g.radius.si(), "m", None);
     }
     if let Some(g) = &w.cylinder {
         let k = join(&key, "cylinder");
         out.direction(g.axis, join(&k, "axis"));
-        out.range(
-            positive(g.radius.si()),
-            join(&k, "radius"),
-            g.radius.si(),
-            "> 0 (m)",
-            None,
-        );
-        out.range(
-            positive(g.length.si()),
-            join(&k, "length"),
-            g.length.si(),
-            "> 0 (m)",
-            None,
-        );
+        out.positive(join(&k, "radius"), g.radius.si(), "m", None);
+        out.positive(join(&k, "length"), g.length.si(), "m", None);
     }
     if let Some(g) = &w.cone {
         let k = join(&key, "cone");
         out.direction(g.axis, join(&k, "axis"));
         let (rb, rt) = (g.radius_bottom.si(), g.radius_top.si());
-        out.range(
-            non_negative(rb),
-            join(&k, "radius_bottom"),
-            rb,
-            ">= 0 (m)",
-            None,
-        );
-        out.range(
-            non_negative(rt),
-            join(&k, "radius_top"),
-            rt,
-            ">= 0 (m)",
-            None,
-        );
+        out.non_negative(join(&k, "radius_bottom"), rb, "m", None);
+        out.non_negative(join(&k, "radius_top"), rt, "m", None);
         if rb == 0.0 && rt == 0.0 {
             out.error(
                 ErrorKind::WallGeometry,
@@ -993,21 +663,14 @@ fn check_wall(i: usize, w: &crate::schema::WallSpec, out: &mut Problems<'_, '_>)
                 Some("give radius_bottom or radius_top > 0".to_string()),
             );
         }
-        out.range(
-            positive(g.length.si()),
-            join(&k, "length"),
-            g.length.si(),
-            "> 0 (m)",
-            None,
-        );
+        out.positive(join(&k, "length"), g.length.si(), "m", None);
     }
     if let Some(g) = &w.mesh {
         let k = join(&key, "mesh");
-        out.range(
-            positive(g.scale),
+        out.positive(
             join(&k, "scale"),
             g.scale,
-            "> 0 (metres per file unit)",
+            "metres per file unit",
             Some("0.001 for a file in millimetres"),
         );
         if g.file.trim().is_empty() {
@@ -1020,31 +683,13 @@ fn check_wall(i: usize, w: &crate::schema::WallSpec, out: &mut Problems<'_, '_>)
         }
     }
     if let Some(t) = w.remove_at {
-        out.range(
-            non_negative(t.si()),
-            join(&key, "remove_at"),
-            t.si(),
-            ">= 0 (s)",
-            None,
-        );
+        out.non_negative(join(&key, "remove_at"), t.si(), "s", None);
     }
     if let Some(r) = &w.remove_when_at_rest {
         let k = join(&key, "remove_when_at_rest");
         let e = r.kinetic_energy_per_mass.si();
-        out.range(
-            positive(e),
-            join(&k, "kinetic_energy_per_mass"),
-            e,
-            "> 0 (J/kg)",
-            None,
-        );
-        out.range(
-            non_negative(r.after.si()),
-            join(&k, "after"),
-            r.after.si(),
-            ">= 0 (s)",
-            None,
-        );
+        out.positive(join(&k, "kinetic_energy_per_mass"), e, "J/kg", None);
+        out.non_negative(join(&k, "after"), r.after.si(), "s", None);
         if w.remove_at.is_some() {
             out.error(
                 ErrorKind::OutOfRange,
@@ -1400,108 +1045,5 @@ pub(crate) fn ordered(a: &str, b: &str) -> (String, String) {
         (a.to_string(), b.to_string())
     } else {
         (b.to_string(), a.to_string())
-    }
-}
-
-/// Checks what `[experiment.hopper_discharge]` and `[experiment.bulk_density]` share: the count
-/// and rate of the fill, its mix, the wall material, the rest criterion.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn check_fill(
-    key: &str,
-    count: u64,
-    rate: f64,
-    mix: &[MixSpec],
-    wall_material: &str,
-    rest: &crate::schema::RestSpec,
-    out: &mut Problems<'_, '_>,
-) {
-    let k = |name: &str| join(key, name);
-    if count == 0 {
-        out.error(
-            ErrorKind::OutOfRange,
-            k("count"),
-            "count = 0 is out of range: the test needs at least 1 particle",
-            None,
-        );
-    }
-    out.range(
-        positive(rate),
-        k("rate"),
-        rate,
-        "> 0 (particles per second)",
-        None,
-    );
-    check_mix(key, mix, out);
-    if wall_material.trim().is_empty() {
-        out.error(
-            ErrorKind::OutOfRange,
-            k("wall_material"),
-            "the wall material's name is empty",
-            None,
-        );
-    }
-    check_rest(key, rest, out);
-}
-
-/// Checks an experiment's `rest = { kinetic_energy_per_mass, max_speed, check_every }`: each
-/// positive.
-pub(crate) fn check_rest(key: &str, rest: &crate::schema::RestSpec, out: &mut Problems<'_, '_>) {
-    let rk = join(key, "rest");
-    for (name, v, range) in [
-        (
-            "kinetic_energy_per_mass",
-            rest.kinetic_energy_per_mass.si(),
-            "> 0 (J/kg)",
-        ),
-        ("max_speed", rest.max_speed.si(), "> 0 (m/s)"),
-        ("check_every", rest.check_every.si(), "> 0 (s)"),
-    ] {
-        out.range(positive(v), join(&rk, name), v, range, None);
-    }
-}
-
-/// Warns when the run's duration is shorter than an experiment's phases may take.
-pub(crate) fn check_duration(
-    key: &str,
-    total: f64,
-    what: &str,
-    p: &Partial,
-    out: &mut Problems<'_, '_>,
-) {
-    if let Some(s) = &p.simulation
-        && positive(s.duration.si())
-        && total > s.duration.si()
-    {
-        out.warn(
-            "simulation.duration",
-            format!(
-                "duration = {} s is shorter than the {} phases may take ({what} = {} s); the \
-                 run stops at duration",
-                exact(s.duration.si()),
-                key.trim_start_matches("experiment."),
-                num(total)
-            ),
-            None,
-        );
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::{exact, num};
-
-    #[test]
-    fn numbers_print_briefly() {
-        assert_eq!(num(3.867453), "3.867");
-        assert_eq!(num(0.0196), "0.0196");
-        assert_eq!(exact(-0.123456), "-0.123456");
-        assert_eq!(exact(1.2345678e-7), "1.2345678e-7");
-        assert_eq!(num(0.5), "0.5");
-        assert_eq!(num(2800.0), "2800");
-        assert_eq!(num(1e-5), "1e-5");
-        assert_eq!(num(1.2934e-5), "1.293e-5");
-        assert_eq!(num(4.8e10), "4.8e10");
-        assert_eq!(num(0.0), "0");
-        assert_eq!(num(-1.0), "-1");
     }
 }

@@ -34,11 +34,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::document::join;
 use crate::errors::ErrorKind;
+use crate::problems::{Problems, positive};
 use crate::read::Partial;
 use crate::schema::{MixSpec, RestSpec};
 use crate::units::{Length, Rate, Time};
-use crate::validate::{Problems, check_duration, check_fill, positive};
 
+use super::checks::{check_duration, check_fill};
 use super::{RestCriterion, SINK_DEPTH};
 
 /// Name of the container's floor.
@@ -310,7 +311,7 @@ pub(crate) fn check_bulk_density(f: &BulkDensitySpec, p: &Partial, out: &mut Pro
         ("pour_height", f.pour_height.si()),
         ("shock_height", f.shock_height.si()),
     ] {
-        out.range(positive(v), k(name), v, "> 0 (m)", None);
+        out.positive(k(name), v, "m", None);
     }
     if let Some(d) = f.pour_diameter {
         let d = d.si();
@@ -335,7 +336,7 @@ pub(crate) fn check_bulk_density(f: &BulkDensitySpec, p: &Partial, out: &mut Pro
         ("fill_time_limit", f.fill_time_limit.si()),
         ("settle_time_limit", f.settle_time_limit.si()),
     ] {
-        out.range(positive(v), k(name), v, "> 0 (s)", None);
+        out.positive(k(name), v, "s", None);
     }
     if let Some(n) = f.refill_count {
         if f.shocks == 0 && n > 0 {

@@ -30,11 +30,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::document::join;
 use crate::errors::ErrorKind;
+use crate::problems::{Problems, exact, positive};
 use crate::read::Partial;
 use crate::schema::{MixSpec, RestSpec};
 use crate::units::{Angle, Length, Rate, Time};
-use crate::validate::{Problems, check_duration, check_fill, exact, non_negative, positive};
 
+use super::checks::{check_duration, check_fill};
 use super::{GATE_OVERLAP, RestCriterion};
 
 /// Name of the flat floor (no `cone_half_angle`).
@@ -294,7 +295,7 @@ pub(crate) fn check_hopper(f: &HopperDischargeSpec, p: &Partial, out: &mut Probl
         ("container_height", f.container_height.si()),
         ("outlet_diameter", d),
     ] {
-        out.range(positive(v), k(name), v, "> 0 (m)", None);
+        out.positive(k(name), v, "m", None);
     }
     if positive(big_d) && positive(d) && d >= big_d {
         out.error(
@@ -334,7 +335,7 @@ pub(crate) fn check_hopper(f: &HopperDischargeSpec, p: &Partial, out: &mut Probl
         ("sample_every", f.sample_every.si()),
     ];
     for (name, v) in limits {
-        out.range(positive(v), k(name), v, "> 0 (s)", None);
+        out.positive(k(name), v, "s", None);
     }
     let [from, to] = f.steady_window;
     if !(0.0 <= from && from < to && to <= 1.0) {
@@ -351,18 +352,16 @@ pub(crate) fn check_hopper(f: &HopperDischargeSpec, p: &Partial, out: &mut Probl
         );
     }
     let bk = k("beverloo");
-    out.range(
-        positive(f.beverloo.c),
+    out.positive(
         join(&bk, "c"),
         f.beverloo.c,
-        "> 0",
+        "",
         Some("Beverloo et al. (1961) give 0.58; Nedderman (1992) 0.55 to 0.65"),
     );
-    out.range(
-        non_negative(f.beverloo.k),
+    out.non_negative(
         join(&bk, "k"),
         f.beverloo.k,
-        ">= 0",
+        "",
         Some("Beverloo et al. (1961) give 1.4; Nedderman (1992) 1 to 3"),
     );
     check_duration(

@@ -27,9 +27,10 @@ use repose_dem::world::Wall;
 use super::{PLATE_WALL, RestCriterion, SINK_DEPTH};
 use crate::document::join;
 use crate::errors::ErrorKind;
+use crate::mix::check_mix;
+use crate::problems::{Problems, exact, num, positive};
 use crate::read::Partial;
 use crate::schema::{CylinderBase, LiftingCylinderSpec};
-use crate::validate::{Problems, check_mix, exact, num, positive};
 
 /// Name of the floor (base = floor).
 pub const FLOOR_WALL: &str = "floor";
@@ -158,24 +159,22 @@ pub(crate) fn check(c: &LiftingCylinderSpec, p: &Partial, out: &mut Problems<'_,
     let key = "experiment.lifting_cylinder";
     let k = |name: &str| join(key, name);
     let diameter = c.cylinder_diameter.si();
-    out.range(
-        positive(diameter),
+    out.positive(
         k("cylinder_diameter"),
         diameter,
-        "> 0 (m)",
+        "m",
         Some("the inner diameter of the cylinder, several particle lengths wide"),
     );
     if let Some(h) = c.cylinder_height {
-        out.range(
-            positive(h.si()),
+        out.positive(
             k("cylinder_height"),
             h.si(),
-            "> 0 (m)",
+            "m",
             Some("twice the diameter is usual"),
         );
     }
     if let Some(r) = c.plate_radius {
-        out.range(positive(r.si()), k("plate_radius"), r.si(), "> 0 (m)", None);
+        out.positive(k("plate_radius"), r.si(), "m", None);
         if c.base == CylinderBase::Floor {
             out.warn(
                 k("plate_radius"),
@@ -205,11 +204,10 @@ pub(crate) fn check(c: &LiftingCylinderSpec, p: &Partial, out: &mut Problems<'_,
         );
     }
     if let Some(r) = c.rate {
-        out.range(
-            positive(r.si()),
+        out.positive(
             k("rate"),
             r.si(),
-            "> 0 (particles per second)",
+            "particles per second",
             Some("leave rate out to place every particle at once at t = 0"),
         );
     }
@@ -222,15 +220,14 @@ pub(crate) fn check(c: &LiftingCylinderSpec, p: &Partial, out: &mut Problems<'_,
             None,
         );
     }
-    out.range(
-        positive(c.lift_speed.si()),
+    out.positive(
         k("lift_speed"),
         c.lift_speed.si(),
-        "> 0 (m/s)",
+        "m/s",
         Some("published lifting-cylinder tests lift at 5 to 50 mm/s"),
     );
     check_lift_speed(c, p, out);
-    crate::validate::check_rest(key, &c.rest, out);
+    super::checks::check_rest(key, &c.rest, out);
     let mut limits = vec![
         ("fill_time_limit", c.fill_time_limit.si()),
         ("settle_time_limit", c.settle_time_limit.si()),
@@ -239,7 +236,7 @@ pub(crate) fn check(c: &LiftingCylinderSpec, p: &Partial, out: &mut Problems<'_,
         limits.push(("lift_time_limit", t.si()));
     }
     for (name, v) in &limits {
-        out.range(positive(*v), k(name), *v, "> 0 (s)", None);
+        out.positive(k(name), *v, "s", None);
     }
     let total = c.fill_time_limit.si() + c.lift_time_limit_si() + c.settle_time_limit.si();
     if let Some(s) = &p.simulation

@@ -15,6 +15,7 @@
 //! `[[measurements]]`), and this crate must not pull in the lab's plotting.
 
 pub mod bulk_density;
+pub(crate) mod checks;
 pub mod funnel;
 pub mod hopper;
 pub mod lifting_cylinder;
@@ -288,7 +289,7 @@ impl Experiment {
         &self,
         key: &str,
         mean_body_volume: f64,
-        out: &mut crate::validate::Problems<'_, '_>,
+        out: &mut crate::problems::Problems<'_, '_>,
     ) {
         let Some((volume, packing, what, keys)) = self.container() else {
             return;
@@ -305,9 +306,9 @@ impl Experiment {
             format!(
                 "count = {count} particles do not fit in {what}: their volume is {} of its \
                  {} m³, and a poured bed packs at a solid fraction of about {} at most",
-                crate::validate::num(fraction),
-                crate::validate::num(volume),
-                crate::validate::num(packing)
+                crate::problems::num(fraction),
+                crate::problems::num(volume),
+                crate::problems::num(packing)
             ),
             Some(format!(
                 "lower count to at most {holds}, or make {what} larger ({keys})"

@@ -52,10 +52,11 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use super::ExpandInputs;
 use crate::document::join;
 use crate::errors::ErrorKind;
+use crate::mix::check_mix;
+use crate::problems::{Problems, num, positive};
 use crate::read::Partial;
 use crate::schema::MixSpec;
 use crate::units::{AngularVelocity, Length, Time, parse_quantity};
-use crate::validate::{Problems, check_mix, num, positive};
 
 /// Name of the drum's shell.
 pub const SHELL_WALL: &str = "drum-shell";
@@ -391,7 +392,7 @@ pub(crate) fn check_drum(d: &RotatingDrumSpec, p: &Partial, out: &mut Problems<'
     let k = |name: &str| join(key, name);
     let gdrum = Some("the GranuDrum is 84 mm in diameter and 20 mm long");
     for (name, v) in [("diameter", d.diameter.si()), ("length", d.length.si())] {
-        out.range(positive(v), k(name), v, "> 0 (m)", gdrum);
+        out.positive(k(name), v, "m", gdrum);
     }
     let omega = d.rotation_speed.si();
     if omega == 0.0 || !omega.is_finite() {
@@ -456,27 +457,15 @@ pub(crate) fn check_drum(d: &RotatingDrumSpec, p: &Partial, out: &mut Problems<'
             );
         }
     }
-    out.range(
-        positive(d.fill_time_limit.si()),
-        k("fill_time_limit"),
-        d.fill_time_limit.si(),
-        "> 0 (s)",
-        None,
-    );
+    out.positive(k("fill_time_limit"), d.fill_time_limit.si(), "s", None);
     for (name, v) in [("warmup", d.warmup), ("measure_for", d.measure_for)] {
         let unit = match v {
-            TimeOrTurns::Time(_) => "> 0 (s)",
-            TimeOrTurns::Turns(_) => "> 0 (rev)",
+            TimeOrTurns::Time(_) => "s",
+            TimeOrTurns::Turns(_) => "rev",
         };
-        out.range(positive(v.value()), k(name), v.value(), unit, None);
+        out.positive(k(name), v.value(), unit, None);
     }
-    out.range(
-        positive(d.sample_every.si()),
-        k("sample_every"),
-        d.sample_every.si(),
-        "> 0 (s)",
-        None,
-    );
+    out.positive(k("sample_every"), d.sample_every.si(), "s", None);
     if omega != 0.0 && omega.is_finite() && positive(d.sample_every.si()) {
         let window = d.measure_for.seconds(omega);
         if positive(window) && d.sample_every.si() > window {
