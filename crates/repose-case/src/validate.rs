@@ -502,18 +502,15 @@ fn check_sink(i: usize, sink: &crate::schema::SinkSpec, out: &mut Problems<'_, '
 fn check_funnel(f: &FunnelReposeSpec, p: &Partial, out: &mut Problems<'_, '_>) {
     let key = "experiment.funnel_repose";
     let k = |name: &str| join(key, name);
-    let length = |out: &mut Problems<'_, '_>, name: &str, v: f64, hint: Option<&str>| {
-        out.positive(k(name), v, "m", hint);
-    };
-    length(
-        out,
-        "drop_height",
+    out.positive(
+        k("drop_height"),
         f.drop_height.si(),
+        "m",
         Some("the height of the funnel outlet above the base; the paper uses 60 to 150 mm"),
     );
-    length(out, "plate_radius", f.plate_radius.si(), None);
+    out.positive(k("plate_radius"), f.plate_radius.si(), "m", None);
     if let Some(b) = f.border_height {
-        length(out, "border_height", b.si(), None);
+        out.positive(k("border_height"), b.si(), "m", None);
         if f.base == Base::Plate {
             out.warn(
                 k("border_height"),
@@ -523,8 +520,8 @@ fn check_funnel(f: &FunnelReposeSpec, p: &Partial, out: &mut Problems<'_, '_>) {
         }
     }
     let (inlet, outlet) = (f.funnel_inlet_diameter.si(), f.funnel_outlet_diameter.si());
-    length(out, "funnel_inlet_diameter", inlet, None);
-    length(out, "funnel_outlet_diameter", outlet, None);
+    out.positive(k("funnel_inlet_diameter"), inlet, "m", None);
+    out.positive(k("funnel_outlet_diameter"), outlet, "m", None);
     if positive(inlet) && positive(outlet) && outlet >= inlet {
         out.error(
             ErrorKind::OutOfRange,
@@ -538,10 +535,10 @@ fn check_funnel(f: &FunnelReposeSpec, p: &Partial, out: &mut Problems<'_, '_>) {
             Some("the paper's funnel has a 210 mm inlet and a 60 mm outlet".to_string()),
         );
     }
-    length(
-        out,
-        "funnel_height",
+    out.positive(
+        k("funnel_height"),
         f.funnel_height.si(),
+        "m",
         Some(
             "the height of the cone; the default 130 mm puts the wall about 30° from the vertical",
         ),
