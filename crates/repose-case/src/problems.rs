@@ -8,12 +8,16 @@ use crate::errors::{CaseError, ErrorKind};
 
 /// Problems and warnings found so far.
 pub(crate) struct Problems<'d, 'a> {
+    /// The case file the problems point into (for their lines).
     pub doc: &'d Document<'a>,
+    /// The problems that refuse the case.
     pub errors: Vec<CaseError>,
+    /// The warnings, which do not.
     pub warnings: Vec<CaseError>,
 }
 
 impl<'d, 'a> Problems<'d, 'a> {
+    /// No problems yet, in `doc`.
     pub(crate) fn new(doc: &'d Document<'a>) -> Self {
         Self {
             doc,
