@@ -162,15 +162,17 @@ fn study_file(doc: &document::Document<'_>) -> Option<CaseError> {
         key,
         format!("{} is {what}, not a case file", doc.file()),
     );
+    // The commands are not in backquotes: a quoted value over 80 characters is shown as an
+    // excerpt, and a command with the file's whole path must stay whole to be copied.
     e.hint = Some(if key == "study" {
         format!(
-            "run it with `repose sweep {0}` (a sweep) or `repose calibrate {0}` (its \
+            "run it with: repose sweep {0} (a sweep), or repose calibrate {0} (its \
              [calibration]); a case file has [simulation], [materials] and particles",
             doc.file()
         )
     } else {
         format!(
-            "run it with `repose calibrate {}`; a case file has [simulation], [materials] and \
+            "run it with: repose calibrate {}; a case file has [simulation], [materials] and \
              particles",
             doc.file()
         )

@@ -35,7 +35,10 @@ fn longest_digit_run(text: &str) -> usize {
 /// not say to use `calibrate`; on a study file, `sweep`. `run` and `check` name the command.
 #[test]
 fn a_study_or_calibration_file_given_as_a_case_names_its_command() {
-    let dir = temp("study-file");
+    // In a folder whose path is longer than a quoted value may be: the command must stay whole.
+    let dir = temp("study-file")
+        .join("a-folder-with-a-name-long-enough-for-a-path-over-eighty-characters");
+    std::fs::create_dir_all(&dir).unwrap();
     let sweep = dir.join("sweep.toml");
     std::fs::write(
         &sweep,
@@ -47,7 +50,8 @@ fn a_study_or_calibration_file_given_as_a_case_names_its_command() {
         ),
     )
     .unwrap();
-    let bayes = root().join("studies/ball-bayes.toml");
+    let bayes = dir.join("ball-bayes.toml");
+    std::fs::copy(root().join("studies/ball-bayes.toml"), &bayes).unwrap();
     let out = dir.join("out").display().to_string();
     for (file, command) in [
         (bayes.display().to_string(), "repose calibrate"),
