@@ -11,7 +11,7 @@ use clap::Parser;
 use cli::{Cli, Command};
 use repose::console::Stdout;
 use repose::eprintln;
-use repose::study::report::sig;
+use repose::study::format::{sig, sig_or};
 use repose::{check, run, study};
 use repose_lab::experiment::LabTest;
 
@@ -397,14 +397,13 @@ fn report_calibration(
     }
     let code = match &outcome.calibration {
         Ok(c) => {
-            let end = |v: Option<f64>, inf: &str| v.map_or(inf.to_string(), sig);
             writeln!(
                 out,
                 "estimate {name} = {}, {:.0} % interval [{}, {}] (Fieller){}",
                 sig(c.estimate),
                 100.0 * c.confidence,
-                end(c.interval.lower, "-inf"),
-                end(c.interval.upper, "+inf"),
+                sig_or(c.interval.lower, "-inf"),
+                sig_or(c.interval.upper, "+inf"),
                 if c.extrapolated {
                     ", outside the design range"
                 } else {

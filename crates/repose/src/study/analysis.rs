@@ -7,9 +7,9 @@ use repose_lab::plots::{self, CalibrationOverlay, Level, PlotSpec, Series, palet
 use repose_lab::stats::{Sample, Summary, TTest, student_t_test, welch_t_test};
 
 use super::file::{Experiment, numeric};
+use super::format::sig;
 use super::patch::Selector;
 use super::plan::Point;
-use super::report::sig;
 use super::runner::{RunResult, RunStatus};
 
 /// The statistics of one point.

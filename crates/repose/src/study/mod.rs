@@ -18,6 +18,7 @@
 pub mod analysis;
 pub mod bayes;
 pub mod file;
+pub mod format;
 pub mod patch;
 pub mod plan;
 pub mod report;
@@ -39,6 +40,7 @@ pub use file::{Study, StudyError, StudyErrors, load};
 
 use analysis::{Axis, PlotGroup, PointStats, axis_for, choose_axis, point_stats};
 use file::{Experiment, Grid, ModelSpec, display_value};
+use format::{mean_sd, sig, sig_or};
 use plan::{BaseCase, Point, Run, check_points, duration_words, grid_points, runs_of};
 use report::{Html, points_csv, points_table, runs_csv, runs_table, utc_now, write_text};
 use runner::{BatchOptions, RunResult, RunStatus, json_number, run_batch};
@@ -487,8 +489,7 @@ pub fn dry_run(study: &Study, opts: &StudyOptions, mode: Mode) -> Result<String,
                     finished_times.push(s["wall_time"].as_f64().unwrap_or(0.0));
                     format!(
                         "finished ({})",
-                        json_number(s, &study.response)
-                            .map_or("no response".to_string(), report::sig)
+                        sig_or(json_number(s, &study.response), "no response")
                     )
                 }
                 runner::Found::Changed(d) => {
@@ -986,13 +987,13 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
     crate::output::write_json_atomic(out.join("estimate.json"), &estimate_json(&c, &calibration))
         .map_err(|e| anyhow::anyhow!("writing estimate.json: {e}"))?;
     if opts.progress {
-        let bound = |b: Option<f64>| b.map_or_else(|| "unbounded".to_string(), report::sig);
+        let bound = |b: Option<f64>| sig_or(b, "unbounded");
         match &calibration {
             Ok(cal) => eprintln!(
                 "{} = {} ({:.0} % interval {} to {}{}), from {} design run(s); confirmation and \
                  validation at the estimate next",
                 c.name,
-                report::sig(cal.estimate),
+                sig(cal.estimate),
                 100.0 * cal.confidence,
                 bound(cal.interval.lower),
                 bound(cal.interval.upper),
@@ -1130,7 +1131,7 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
                     "{}: validation with {} = {}",
                     study.name,
                     c.name,
-                    report::sig(calibration.as_ref().map_or(f64::NAN, |c| c.estimate))
+                    sig(calibration.as_ref().map_or(f64::NAN, |c| c.estimate))
                 ),
                 subtitle: Some(subtitle(study, &base, &results)),
                 response: study.response_label.clone(),
@@ -1174,19 +1175,12 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
     }
     match &calibration {
         Ok(cal) => {
-            let end = |v: Option<f64>, inf: &str| v.map_or(inf.to_string(), report::sig);
             let coefficients = cal
                 .fit
                 .coefficients
                 .iter()
                 .enumerate()
-                .map(|(k, co)| {
-                    format!(
-                        "c{k} = {} ± {}",
-                        report::sig(co.value),
-                        report::sig(co.standard_error)
-                    )
-                })
+                .map(|(k, co)| format!("c{k} = {} ± {}", sig(co.value), sig(co.standard_error)))
                 .collect::<Vec<_>>()
                 .join(", ");
             let mut facts = vec![
@@ -1195,7 +1189,7 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
                     format!(
                         "{} = {}{}",
                         c.name,
-                        report::sig(cal.estimate),
+                        sig(cal.estimate),
                         if cal.extrapolated {
                             " (outside the design range: an extrapolation)"
                         } else {
@@ -1208,8 +1202,8 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
                     format!(
                         "{:.0} % (Fieller): [{}, {}], ν = {:.1}, g = {:.3}{}",
                         100.0 * cal.confidence,
-                        end(cal.interval.lower, "−∞"),
-                        end(cal.interval.upper, "+∞"),
+                        sig_or(cal.interval.lower, "−∞"),
+                        sig_or(cal.interval.upper, "+∞"),
                         cal.degrees_of_freedom,
                         cal.g,
                         if cal.interval.bounded().is_none() {
@@ -1226,7 +1220,7 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
                         "{:?} in {}: {coefficients}; residual SD {}, R² {:.3}",
                         cal.fit.model,
                         c.name,
-                        report::sig(cal.fit.residual_sd),
+                        sig(cal.fit.residual_sd),
                         cal.fit.r_squared
                     ),
                 ),
@@ -1244,20 +1238,17 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
                 ),
             ];
             if let Some(q) = cal.quadratic_term {
-                facts.push((
-                    "x² term",
-                    format!("F = {}, p = {}", report::sig(q.f), report::sig(q.p)),
-                ));
+                facts.push(("x² term", format!("F = {}, p = {}", sig(q.f), sig(q.p))));
             }
             if let Some(l) = cal.lack_of_fit {
                 facts.push((
                     "lack of fit",
                     format!(
                         "F = {} on ({}, {}), p = {}",
-                        report::sig(l.f),
+                        sig(l.f),
                         l.df_numerator,
                         l.df_denominator,
-                        report::sig(l.p)
+                        sig(l.p)
                     ),
                 ));
             }
@@ -1267,11 +1258,11 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
                     format!(
                         "{} runs at the estimate: {} ± {}; {:?} t-test against the target t = {}, p = {}: {}",
                         conf.sample.n,
-                        report::sig(conf.sample.mean),
-                        report::sig(conf.sample.sd),
+                        sig(conf.sample.mean),
+                        sig(conf.sample.sd),
                         conf.test.kind,
-                        report::sig(conf.test.t),
-                        report::sig(conf.test.p_two_sided),
+                        sig(conf.test.t),
+                        sig(conf.test.p_two_sided),
                         if conf.consistent { "consistent with the target" } else { "significantly different from the target" }
                     ),
                 )),
@@ -1321,13 +1312,8 @@ pub fn calibrate(study: &Study, opts: &StudyOptions) -> Result<CalibrateOutcome,
 
 fn target_words(t: &Target) -> String {
     match t {
-        Target::Value(v) => format!("{} (taken as exact)", report::sig(*v)),
-        Target::Measured(s) => format!(
-            "{} ± {} (n = {}), a measured mean",
-            report::sig(s.mean),
-            report::sig(s.sd),
-            s.n
-        ),
+        Target::Value(v) => format!("{} (taken as exact)", sig(*v)),
+        Target::Measured(s) => format!("{}, a measured mean", mean_sd(s.mean, s.sd, s.n)),
     }
 }
 

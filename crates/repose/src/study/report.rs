@@ -8,8 +8,9 @@ use repose_lab::stats::TTest;
 
 use super::analysis::{PointStats, experiment_label};
 use super::file::display_value;
+use super::format::{interval, sig, sig_or, toml_to_json};
 use super::plan::Point;
-use super::runner::{RunResult, toml_to_json};
+use super::runner::RunResult;
 
 /// A CSV field, quoted when it needs to be.
 pub fn csv_field(s: &str) -> String {
@@ -350,25 +351,6 @@ figcaption { font-size: 0.9em; color: #555; }
 pre { background: #f7f7f7; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
 p.warn { background: #fff4d6; padding: 0.4em 0.6em; }";
 
-/// A number to four significant digits, in e-notation when very small or large: `24.10`,
-/// `0.01837`, `1.733e-6`.
-pub fn sig(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    let a = x.abs();
-    if (1e-3..1e6).contains(&a) {
-        let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
-        format!("{x:.decimals$}")
-    } else {
-        format!("{x:.3e}")
-    }
-}
-
-fn fmt(v: Option<f64>) -> String {
-    v.map_or("–".to_string(), sig)
-}
-
 fn test_text(t: &Option<Result<TTest, String>>, alpha: f64) -> [String; 2] {
     match t {
         Some(Ok(t)) => [
@@ -418,17 +400,13 @@ pub fn points_table(html: &mut Html, stats: &[PointStats], alpha: f64) {
             row.extend(names.iter().map(|n| short_of(&s.point, n)));
             let sample = s.sample.as_ref();
             row.push(format!("{} ({})", s.responses.len(), s.runs));
-            row.push(fmt(s.mean));
-            row.push(fmt(sample.map(|x| x.sd)));
+            row.push(sig_or(s.mean, "–"));
+            row.push(sig_or(sample.map(|x| x.sd), "–"));
             row.push(sample.map_or("–".into(), |x| {
                 format!("{:.2} %", 100.0 * x.coefficient_of_variation)
             }));
             row.push(sample.map_or("–".into(), |x| {
-                format!(
-                    "[{}, {}]",
-                    sig(x.confidence_95.lower),
-                    sig(x.confidence_95.upper)
-                )
+                interval(x.confidence_95.lower, x.confidence_95.upper)
             }));
             row.push(s.experiment().map_or("–".into(), experiment_label));
             row.extend(test_text(&s.welch, alpha));
@@ -467,7 +445,7 @@ pub fn runs_table(html: &mut Html, points: &[Point], results: &[RunResult], resp
                     r.status.word(),
                     if r.reused { " (earlier)" } else { "" }
                 ),
-                fmt(r.response),
+                sig_or(r.response, "–"),
                 super::plan::duration_words(r.wall_time),
                 r.version.clone(),
                 r.detail.clone(),
@@ -519,15 +497,6 @@ mod tests {
         assert_eq!(csv_field("0.2"), "0.2");
         assert_eq!(csv_field("a, b"), "\"a, b\"");
         assert_eq!(csv_field("say \"x\""), "\"say \"\"x\"\"\"");
-    }
-
-    #[test]
-    fn numbers_have_four_significant_digits() {
-        assert_eq!(sig(24.1), "24.10");
-        assert_eq!(sig(0.018367), "0.01837");
-        assert_eq!(sig(1.733045e-6), "1.733e-6");
-        assert_eq!(sig(-0.5), "-0.5000");
-        assert_eq!(sig(0.0), "0");
     }
 
     #[test]

@@ -24,6 +24,7 @@ use repose_case::confined;
 use repose_case::files::{Fingerprint, MAX_INPUT_FILE_BYTES};
 
 use super::file::{StudyError, StudyErrors};
+use super::format::{sig, toml_to_json};
 use super::plan::{BaseCase, Point, Run};
 use crate::output::write_json_atomic;
 use crate::run::{RunOptions, execute};
@@ -412,23 +413,6 @@ impl InputsNow {
     }
 }
 
-/// A TOML value as JSON.
-pub fn toml_to_json(v: &toml::Value) -> serde_json::Value {
-    match v {
-        toml::Value::String(s) => serde_json::json!(s),
-        toml::Value::Integer(i) => serde_json::json!(i),
-        toml::Value::Float(f) => serde_json::json!(f),
-        toml::Value::Boolean(b) => serde_json::json!(b),
-        toml::Value::Datetime(d) => serde_json::json!(d.to_string()),
-        toml::Value::Array(a) => serde_json::Value::Array(a.iter().map(toml_to_json).collect()),
-        toml::Value::Table(t) => serde_json::Value::Object(
-            t.iter()
-                .map(|(k, v)| (k.clone(), toml_to_json(v)))
-                .collect(),
-        ),
-    }
-}
-
 /// The result a run's summary gives.
 pub(crate) fn result_of(
     run: &Run,
@@ -657,7 +641,7 @@ pub fn run_batch(
                     result.response.map_or(String::new(), |v| format!(
                         " ({} = {})",
                         opts.response,
-                        super::report::sig(v)
+                        sig(v)
                     )),
                     result.wall_time,
                     super::plan::duration_words(eta)

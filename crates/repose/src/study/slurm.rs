@@ -1209,7 +1209,7 @@ pub fn run_batch(
                         r.response.map_or(String::new(), |v| format!(
                             " ({} = {})",
                             opts.response,
-                            super::report::sig(v)
+                            super::format::sig(v)
                         )),
                         r.wall_time,
                         elapsed

@@ -2,12 +2,12 @@
 
 use std::fmt::Write as _;
 
-use repose_lab::bayes::{Calibrator, Uncertainty};
+use repose_lab::bayes::Calibrator;
 
 use super::file::BayesStudy;
 use crate::study::file::StudyError;
+use crate::study::format::{interval, measured, sig_or};
 use crate::study::plan::{Point, cost_upper_bound, duration_words, runs_of};
-use crate::study::report::sig;
 use crate::study::{StudyFailure, StudyOptions};
 
 /// What `--dry-run` prints: the plan, what is finished, and the cost.
@@ -33,10 +33,9 @@ pub fn dry_run(study: &BayesStudy, opts: &StudyOptions) -> Result<String, StudyF
     for p in &study.parameters {
         let _ = writeln!(
             s,
-            "  parameter {} in [{}, {}]: {}",
+            "  parameter {} in {}: {}",
             p.name,
-            sig(p.range.0),
-            sig(p.range.1),
+            interval(p.range.0, p.range.1),
             p.paths
                 .iter()
                 .map(|k| k.text().to_string())
@@ -51,12 +50,7 @@ pub fn dry_run(study: &BayesStudy, opts: &StudyOptions) -> Result<String, StudyF
             t.name,
             t.base.path.display(),
             t.response,
-            match t.target.uncertainty {
-                Uncertainty::Measured { sd, n } =>
-                    format!("{} ± {} (n = {n})", sig(t.target.mean), sig(sd)),
-                Uncertainty::Tolerance(tol) =>
-                    format!("about {} ± {}", sig(t.target.mean), sig(tol)),
-            }
+            measured(t.target.mean, &t.target.uncertainty)
         );
     }
     let design = calibrator.first_design();
@@ -85,8 +79,10 @@ pub fn dry_run(study: &BayesStudy, opts: &StudyOptions) -> Result<String, StudyF
                     per_run.push(v["wall_time"].as_f64().unwrap_or(0.0));
                     format!(
                         "finished ({})",
-                        crate::study::runner::json_number(v, &t.response)
-                            .map_or("no response".into(), sig)
+                        sig_or(
+                            crate::study::runner::json_number(v, &t.response),
+                            "no response"
+                        )
                     )
                 }
                 None => "to run".into(),

@@ -20,7 +20,7 @@ mod run;
 use std::path::Path;
 
 use super::file::StudyErrors;
-use super::report::sig;
+use super::format::{interval, mean_sd, sig};
 use super::runner::RunStatus;
 use super::{StudyFailure, StudyOptions};
 
@@ -84,12 +84,11 @@ pub fn command(
             for (p, m) in study.parameters.iter().zip(&o.posterior.summary.marginals) {
                 writeln!(
                     out,
-                    "{} = {} (median {}), 95 % interval [{}, {}]",
+                    "{} = {} (median {}), 95 % interval {}",
                     p.name,
                     sig(m.mean),
                     sig(m.median),
-                    sig(m.interval_95.0),
-                    sig(m.interval_95.1)
+                    interval(m.interval_95.0, m.interval_95.1)
                 )?;
             }
             for w in &o.words {
@@ -126,10 +125,8 @@ pub fn command(
             {
                 let conf = match c {
                     Some(Ok(c)) => format!(
-                        "; confirmation {} ± {} (n = {}), p = {}: {}",
-                        sig(c.sample.mean),
-                        sig(c.sample.sd),
-                        c.sample.n,
+                        "; confirmation {}, p = {}: {}",
+                        mean_sd(c.sample.mean, c.sample.sd, c.sample.n),
                         sig(c.test.p_two_sided),
                         if c.consistent {
                             "consistent"
@@ -142,12 +139,11 @@ pub fn command(
                 };
                 writeln!(
                     out,
-                    "target '{}': measured {}, predicted {} [{}, {}]{conf}",
+                    "target '{}': measured {}, predicted {} {}{conf}",
                     t.name,
                     sig(t.target.mean),
                     sig(p.mean),
-                    sig(p.band_95.0),
-                    sig(p.band_95.1)
+                    interval(p.band_95.0, p.band_95.1)
                 )?;
             }
             writeln!(out, "simulations: {}", o.simulations())?;

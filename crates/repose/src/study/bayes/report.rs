@@ -3,14 +3,14 @@
 use std::path::Path;
 
 use repose_lab::bayes::posterior::Identified;
-use repose_lab::bayes::{Calibrator, Posterior, StopReason, Uncertainty};
+use repose_lab::bayes::{Calibrator, Posterior, StopReason};
 use repose_lab::calibration::Confirmation;
 
 use super::file::BayesStudy;
 use super::plots::Plots;
 use super::run::BayesRun;
+use crate::study::format::{interval, mean_sd, measured, sig, sig_or};
 use crate::study::plan::duration_words;
-use crate::study::report::sig;
 use crate::study::report::{Html, escape, write_text};
 use crate::study::runner::RunStatus;
 use crate::study::{StudyFailure, StudyOptions};
@@ -97,11 +97,11 @@ pub(super) fn write_report(
             (
                 vec![
                     p.name.clone(),
-                    format!("[{}, {}]", sig(p.range.0), sig(p.range.1)),
+                    interval(p.range.0, p.range.1),
                     sig(m.mean),
                     sig(m.median),
                     sig(m.sd),
-                    format!("[{}, {}]", sig(m.interval_95.0), sig(m.interval_95.1)),
+                    interval(m.interval_95.0, m.interval_95.1),
                     format!("{:.0} %", 100.0 * m.width_ratio),
                     id.words().to_string(),
                 ],
@@ -139,22 +139,9 @@ pub(super) fn write_report(
         .zip(&posterior.predictions)
         .zip(confirmations)
         .map(|((t, p), c)| {
-            let measured = match t.target.uncertainty {
-                Uncertainty::Measured { sd, n } => {
-                    format!("{} ± {} (n = {n})", sig(t.target.mean), sig(sd))
-                }
-                Uncertainty::Tolerance(tol) => {
-                    format!("about {} ± {}", sig(t.target.mean), sig(tol))
-                }
-            };
             let (conf, test, bad) = match c {
                 Some(Ok(c)) => (
-                    format!(
-                        "{} ± {} (n = {})",
-                        sig(c.sample.mean),
-                        sig(c.sample.sd),
-                        c.sample.n
-                    ),
+                    mean_sd(c.sample.mean, c.sample.sd, c.sample.n),
                     format!(
                         "{:?}: t = {}, p = {}: {}",
                         c.test.kind,
@@ -174,13 +161,8 @@ pub(super) fn write_report(
             (
                 vec![
                     format!("{} ({}, {})", t.name, t.base.name, t.response),
-                    measured,
-                    format!(
-                        "{} [{}, {}]",
-                        sig(p.mean),
-                        sig(p.band_95.0),
-                        sig(p.band_95.1)
-                    ),
+                    measured(t.target.mean, &t.target.uncertainty),
+                    format!("{} {}", sig(p.mean), interval(p.band_95.0, p.band_95.1)),
                     sig(p.scatter_sd),
                     format!("{} ok, {} failed", p.responses, p.failures),
                     conf,
@@ -228,7 +210,7 @@ pub(super) fn write_report(
                 r.means
                     .iter()
                     .zip(&r.intervals)
-                    .map(|(m, iv)| format!("{} [{}, {}]", sig(*m), sig(iv.0), sig(iv.1))),
+                    .map(|(m, iv)| format!("{} {}", sig(*m), interval(iv.0, iv.1))),
             );
             (row, false)
         })
@@ -255,7 +237,7 @@ pub(super) fn write_report(
             row.extend(r.values.iter().map(|v| sig(*v)));
             row.extend([
                 r.result.status.word().to_string(),
-                r.result.response.map_or("–".into(), sig),
+                sig_or(r.result.response, "–"),
                 format!("{:.1} s", r.result.wall_time),
             ]);
             (row, r.result.status != RunStatus::Ok)

@@ -17,8 +17,8 @@ use super::outputs::{runs_csv, samples_csv, write_posterior_json};
 use super::plots::write_plots;
 use super::report::write_report;
 use crate::study::file::StudyError;
+use crate::study::format::{interval, sig};
 use crate::study::plan::{Point, Run, runs_of};
-use crate::study::report::sig;
 use crate::study::report::{utc_now, write_text};
 use crate::study::runner::{BatchOptions, RunResult, RunStatus, run_batch};
 use crate::study::{StudyFailure, StudyOptions};
@@ -215,11 +215,10 @@ pub fn calibrate(study: &BayesStudy, opts: &StudyOptions) -> Result<BayesOutcome
                         .iter()
                         .zip(&study.parameters)
                         .map(|(m, q)| format!(
-                            "{} = {} [{}, {}]",
+                            "{} = {} {}",
                             q.name,
                             sig(m.mean),
-                            sig(m.interval_95.0),
-                            sig(m.interval_95.1)
+                            interval(m.interval_95.0, m.interval_95.1)
                         ))
                         .collect::<Vec<_>>()
                         .join(", ")
@@ -276,11 +275,10 @@ pub fn calibrate(study: &BayesStudy, opts: &StudyOptions) -> Result<BayesOutcome
                     format!("none of {repeats} run(s) gave a response")
                 } else {
                     format!(
-                        "no t-test ({e}); {inside} of {} run(s) ({}) within the target's 95 % band [{}, {}]",
+                        "no t-test ({e}); {inside} of {} run(s) ({}) within the target's 95 % band {}",
                         values.len(),
                         values.iter().map(|v| sig(*v)).collect::<Vec<_>>().join(", "),
-                        sig(t.target.mean - half),
-                        sig(t.target.mean + half)
+                        interval(t.target.mean - half, t.target.mean + half)
                     )
                 }
             }));
