@@ -448,10 +448,10 @@ pub struct Study {
     /// The file's text (for the report).
     pub text: String,
     /// Where the runs run (`scheduler` and `[slurm]`).
-    pub scheduler: super::slurm::Scheduler,
+    pub scheduler: super::scheduler::Scheduler,
     /// The `[slurm]` options, whatever `scheduler` says: `--scheduler slurm` on the command
     /// line starts from them.
-    pub slurm: super::slurm::SlurmOptions,
+    pub slurm: super::scheduler::SlurmOptions,
 }
 
 /// A time limit as Slurm's `--time` takes it: minutes (an integer), a time with a unit
@@ -502,8 +502,8 @@ fn scheduler_of(
     name: Option<&str>,
     spec: Option<&SlurmSpec>,
     err: &mut ErrFn<'_>,
-) -> (super::slurm::Scheduler, super::slurm::SlurmOptions) {
-    use super::slurm::{Scheduler, SlurmOptions, control_words};
+) -> (super::scheduler::Scheduler, super::scheduler::SlurmOptions) {
+    use super::scheduler::{Scheduler, SlurmOptions, control_words};
     let mut o = SlurmOptions::default();
     if let Some(sp) = spec {
         // Each value goes into a job script's line: a line break in one would start a command.
@@ -1338,7 +1338,7 @@ n = 6
 
     #[test]
     fn reads_the_slurm_options() {
-        use crate::study::slurm::Scheduler;
+        use crate::study::scheduler::Scheduler;
         let text = MINIMAL.replace("repeats = 3", "repeats = 3\nscheduler = \"slurm\"")
             + "[slurm]\npartition = \"short\"\ntime_limit = \"90 min\"\ncpus_per_run = 2\nmemory = \"2G\"\nmax_running = 4\nretries = 1\nsbatch_args = [\"--qos=fast\"]\n";
         let s = parse_text(&text).unwrap();

@@ -16,14 +16,17 @@
 //! writes.
 
 pub mod analysis;
+pub mod batch;
 pub mod bayes;
 pub mod file;
 pub mod format;
 pub mod patch;
 pub mod plan;
+pub mod progress;
 pub mod report;
 pub mod response;
 pub mod runner;
+pub mod scheduler;
 pub mod slurm;
 
 use std::fmt::Write as _;
@@ -39,11 +42,12 @@ use repose_lab::stats::Summary;
 pub use file::{Study, StudyError, StudyErrors, load};
 
 use analysis::{Axis, PlotGroup, PointStats, axis_for, choose_axis, point_stats};
+use batch::run_batch;
 use file::{Experiment, Grid, ModelSpec, display_value};
 use format::{mean_sd, sig, sig_or};
 use plan::{BaseCase, Point, Run, check_points, duration_words, grid_points, runs_of};
 use report::{Html, points_csv, points_table, runs_csv, runs_table, utc_now, write_text};
-use runner::{BatchOptions, RunResult, RunStatus, json_number, run_batch};
+use runner::{BatchOptions, RunResult, RunStatus, json_number};
 
 /// Why a study stopped: bad input (exit code 2) or anything else (exit code 1).
 #[derive(Debug)]

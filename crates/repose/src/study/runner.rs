@@ -12,20 +12,20 @@
 
 use std::collections::BTreeMap;
 use std::fs;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::ProgressBar;
 use repose_case::confined;
 use repose_case::files::{Fingerprint, MAX_INPUT_FILE_BYTES};
 
 use super::file::{StudyError, StudyErrors};
-use super::format::{sig, toml_to_json};
+use super::format::toml_to_json;
 use super::plan::{BaseCase, Point, Run};
+use super::progress::{BatchProgress, counts};
 use crate::output::write_json_atomic;
 use crate::run::{RunOptions, execute};
 
@@ -89,7 +89,7 @@ pub struct BatchOptions<'a> {
     /// The study's label, for messages.
     pub label: &'a str,
     /// Where the runs run: on this machine (`jobs` at a time) or as Slurm job arrays.
-    pub scheduler: super::slurm::Scheduler,
+    pub scheduler: super::scheduler::Scheduler,
     /// SIGINT/SIGTERM/SIGHUP's flag (see [`super::StudyOptions::interrupt`]); runs on this machine only
     /// (a Slurm array's runs are the scheduler's to stop).
     pub interrupt: Option<Arc<AtomicUsize>>,
@@ -554,39 +554,25 @@ pub(crate) fn finished(
     Ok(done)
 }
 
-/// Runs every run of `runs` that is not finished yet, `opts.jobs` at a time on this machine or
-/// as Slurm array jobs (`opts.scheduler`); `on_result` is called (under a lock) after each run
-/// with every result so far. Returns the results in the order of `runs`.
-pub fn run_batch(
+/// Runs every run of `runs` that is not finished yet, `opts.jobs` at a time on this machine;
+/// `on_result` is called (under a lock) after each run with every result so far. Returns the
+/// results in the order of `runs`. (`super::batch::run_batch` sends a Slurm batch to the Slurm
+/// runner instead.)
+pub fn run_local(
     base: &BaseCase,
     points: &[Point],
     runs: &[Run],
     opts: &BatchOptions<'_>,
     on_result: &(dyn Fn(&[Option<RunResult>]) + Sync),
 ) -> Result<Vec<RunResult>> {
-    if let super::slurm::Scheduler::Slurm(slurm) = &opts.scheduler {
-        return super::slurm::run_batch(base, points, runs, opts, slurm, on_result);
-    }
     let results = finished(base, runs, points, opts, true)?;
     let todo: Vec<usize> = (0..runs.len()).filter(|&i| results[i].is_none()).collect();
     let total = todo.len();
     let results = Mutex::new(results);
-    let terminal = opts.progress && std::io::stderr().is_terminal();
-    let bar = if terminal {
-        let bar = ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr());
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} runs, ETA {eta}  {msg}",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        bar
-    } else {
-        ProgressBar::hidden()
-    };
+    let progress = BatchProgress::new(opts.progress, total, opts.response);
     let reused = runs.len() - total;
     let threads = threads_per_run(opts.jobs, total);
-    if opts.progress && !terminal && total > 0 {
+    if progress.lines && total > 0 {
         eprintln!(
             "{} run(s) to do, {} already finished, {} at a time, {} thread(s) each",
             total,
@@ -599,17 +585,18 @@ pub fn run_batch(
     let running = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let failed = AtomicUsize::new(0);
-    let started = Instant::now();
     // The same words as a Slurm study's bar: runs waiting for a free job slot are queued.
     let message = |bar: &ProgressBar| {
         let (r, d) = (running.load(Ordering::SeqCst), done.load(Ordering::SeqCst));
-        bar.set_message(format!(
-            "{} queued, {r} running, {} not ok",
+        bar.set_message(counts(
             total.saturating_sub(r + d),
-            failed.load(Ordering::SeqCst)
+            &[],
+            r,
+            failed.load(Ordering::SeqCst),
         ));
     };
-    message(&bar);
+    let bar = &progress.bar;
+    message(bar);
     let stopped = AtomicUsize::new(0);
     let worker = || {
         loop {
@@ -619,7 +606,7 @@ pub fn run_batch(
             let k = next.fetch_add(1, Ordering::SeqCst);
             let Some(&i) = todo.get(k) else { break };
             running.fetch_add(1, Ordering::SeqCst);
-            message(&bar);
+            message(bar);
             let result = run_one(base, &points[runs[i].point], &runs[i], opts, threads);
             running.fetch_sub(1, Ordering::SeqCst);
             let Some(result) = result else {
@@ -631,18 +618,13 @@ pub fn run_batch(
                 failed.fetch_add(1, Ordering::SeqCst);
             }
             let n = done.fetch_add(1, Ordering::SeqCst) + 1;
-            if opts.progress && !terminal {
-                let elapsed = started.elapsed().as_secs_f64();
-                let eta = elapsed / n as f64 * (total - n) as f64;
+            if progress.lines {
+                let eta = progress.elapsed() / n as f64 * (total - n) as f64;
                 eprintln!(
                     "[{n}/{total}] {} {}{} in {:.1} s; ETA {}",
                     result.run.id,
                     result.status.word(),
-                    result.response.map_or(String::new(), |v| format!(
-                        " ({} = {})",
-                        opts.response,
-                        sig(v)
-                    )),
+                    progress.response_words(result.response),
                     result.wall_time,
                     super::plan::duration_words(eta)
                 );
@@ -652,7 +634,7 @@ pub fn run_batch(
             on_result(&all);
             drop(all);
             bar.inc(1);
-            message(&bar);
+            message(bar);
         }
     };
     std::thread::scope(|s| {

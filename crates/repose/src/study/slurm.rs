@@ -23,67 +23,23 @@ use std::fs;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::{Context, Result, anyhow};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use repose_case::confined;
 
 use super::file::{StudyError, StudyErrors};
 use super::plan::{BaseCase, Point, Run};
+use super::progress::{BatchProgress, counts};
 use super::runner::{
     BatchOptions, RunResult, RunStatus, finished, point_json, read_json, result_of,
 };
 use crate::output::write_json_atomic;
 
+pub use super::scheduler::{Scheduler, SlurmOptions, control_character, control_words};
+
 /// Exit code of a task whose node does not see the study folder.
 pub const EXIT_NOT_SHARED: i32 = 97;
-
-/// How runs are submitted to Slurm.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SlurmOptions {
-    /// `--partition` (none: the cluster's default).
-    pub partition: Option<String>,
-    /// `--time` of each task, in Slurm's format (`MM`, `HH:MM:SS`, `D-HH:MM:SS`).
-    pub time_limit: Option<String>,
-    /// `--cpus-per-task`, also each run's `--threads`.
-    pub cpus_per_run: usize,
-    /// `--mem` of each task (`4G`, `500M`).
-    pub memory: Option<String>,
-    /// Further `sbatch` arguments, each one word (`--account=lab`, `--qos=short`).
-    pub sbatch_args: Vec<String>,
-    /// The most tasks of one batch running at once (the array's `%N`).
-    pub max_running: Option<usize>,
-    /// How many times a failed task is submitted again.
-    pub retries: usize,
-    /// Seconds between two looks at the queue.
-    pub poll_interval: f64,
-}
-
-impl Default for SlurmOptions {
-    fn default() -> Self {
-        SlurmOptions {
-            partition: None,
-            time_limit: None,
-            cpus_per_run: 1,
-            memory: None,
-            sbatch_args: Vec::new(),
-            max_running: None,
-            retries: 2,
-            poll_interval: 1.0,
-        }
-    }
-}
-
-/// Where a batch's runs run.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub enum Scheduler {
-    /// On this machine, `jobs` at a time.
-    #[default]
-    Local,
-    /// As Slurm job arrays.
-    Slurm(SlurmOptions),
-}
 
 /// The study folder `OUT` and the Slurm folder of a batch whose runs are in `runs_dir`: for
 /// `OUT/runs` (sweeps, calibrations) it is `OUT/slurm`; for runs in a folder below `OUT/runs`
@@ -232,31 +188,6 @@ fn write_submissions(state: &Path, subs: &[Submission]) -> Result<()> {
     });
     write_json_atomic(state.join("jobs.json"), &v)
         .with_context(|| format!("writing {}", state.join("jobs.json").display()))
-}
-
-/// The first control character of `value` (a line break, a carriage return, a tab, any other
-/// character below U+0020, or DEL), if it has one. A job script is read line by line, by bash and
-/// by sbatch for its `#SBATCH` lines: such a character in a value would end the line it is on
-/// and start one of its own, so no value that holds one is written into a script.
-pub fn control_character(value: &str) -> Option<char> {
-    value.chars().find(|&c| c < ' ' || c == '\u{7f}')
-}
-
-/// `value` refused for a job script when it holds a control character: what is wrong, naming
-/// the character, with the value escaped (and cut when long).
-pub fn control_words(value: &str) -> Option<String> {
-    let c = control_character(value)?;
-    let name = match c {
-        '\n' => "a line break (\\n)".to_string(),
-        '\r' => "a carriage return (\\r)".to_string(),
-        '\t' => "a tab (\\t)".to_string(),
-        other => format!("the control character U+{:04X}", u32::from(other)),
-    };
-    let shown = repose_case::errors::excerpt(&value.escape_debug().to_string());
-    Some(format!(
-        "\"{shown}\" holds {name}; a value that goes into a Slurm job script must be one line of \
-         printable text"
-    ))
 }
 
 /// [`control_words`] as a study's error at `key` of file `label`.
@@ -1076,20 +1007,9 @@ pub fn run_batch(
     }
 
     let total = results.iter().filter(|r| r.is_none()).count();
-    let terminal = opts.progress && std::io::stderr().is_terminal();
-    let bar = if terminal {
-        let bar = ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr());
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} runs, ETA {eta}  {msg}",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        bar
-    } else {
-        ProgressBar::hidden()
-    };
-    if opts.progress && !terminal && total > 0 {
+    let progress = BatchProgress::new(opts.progress, total, opts.response);
+    let bar = &progress.bar;
+    if progress.lines && total > 0 {
         eprintln!(
             "{total} run(s) to do on Slurm ({} to submit, {} already submitted), {} finished; {} CPU(s) per run",
             to_submit.len(),
@@ -1100,7 +1020,6 @@ pub fn run_batch(
     }
     let mut failures = 0usize;
     let mut last_line = String::new();
-    let started = Instant::now();
     let mut done_now = 0usize;
     loop {
         // Checked before anything is submitted: tasks that --cancel ended are not failures
@@ -1200,19 +1119,14 @@ pub fn run_batch(
                     failures += 1;
                 }
                 done_now += 1;
-                if opts.progress && !terminal {
-                    let elapsed = started.elapsed().as_secs_f64();
+                if progress.lines {
                     eprintln!(
                         "[{done_now}/{total}] {} {}{} in {:.1} s (Slurm task {task}); {:.0} s so far",
                         r.run.id,
                         r.status.word(),
-                        r.response.map_or(String::new(), |v| format!(
-                            " ({} = {})",
-                            opts.response,
-                            super::format::sig(v)
-                        )),
+                        progress.response_words(r.response),
                         r.wall_time,
-                        elapsed
+                        progress.elapsed()
                     );
                 }
                 results[i] = Some(r);
@@ -1263,19 +1177,10 @@ pub fn run_batch(
                 on_result(&results);
             }
         }
-        let line = format!(
-            "{queued} queued{}, {running} running, {failures} not ok",
-            if reasons.is_empty() {
-                String::new()
-            } else {
-                format!(
-                    " ({})",
-                    reasons.iter().cloned().collect::<Vec<_>>().join(", ")
-                )
-            }
-        );
+        let reasons: Vec<String> = reasons.into_iter().collect();
+        let line = counts(queued, &reasons, running, failures);
         bar.set_message(line.clone());
-        if opts.progress && !terminal && line != last_line && (queued + running) > 0 {
+        if progress.lines && line != last_line && (queued + running) > 0 {
             eprintln!("Slurm: {line}, {done_now}/{total} done");
         }
         last_line = line;

@@ -280,8 +280,70 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
     })?;
     let c = &spec.calibration;
     let mut errors: Vec<StudyError> = Vec::new();
+    let run_time = check_scalars(c, &label, &mut errors);
+    let set = match settings_of(&c.set, &label, "calibration.set") {
+        Ok(s) => s,
+        Err(e) => {
+            errors.push(e);
+            Vec::new()
+        }
+    };
+    let parameters = parameters_of(c, &label, &mut errors);
+    // Two entries that write one case key: one value would be dropped unseen, and the
+    // calibration would identify something other than it says.
+    let mut writers: Vec<Writer<'_>> = set
+        .iter()
+        .map(|(p, _)| (format!("calibration.set.{p}"), p))
+        .collect();
+    for (i, p) in parameters.iter().enumerate() {
+        writers.extend(
+            p.paths
+                .iter()
+                .map(|k| (format!("calibration.parameters[{i}].path"), k)),
+        );
+    }
+    for (key, message) in overlapping(&writers, &[]) {
+        errors.push(overlap(&label, key, message));
+    }
+    let targets = targets_of(c, &label, path, &writers, &mut errors);
+    if !errors.is_empty() {
+        return Err(StudyErrors { errors });
+    }
+    let settings = Settings {
+        budget: c.budget,
+        seed: c.seed,
+        first_design: c.first_design,
+        batch: c.batch.unwrap_or_else(|| c.jobs.unwrap_or(4).max(4)),
+        confirm_repeats: c.confirm_repeats,
+        particles: c.particles,
+        change: c.change,
+    };
+    let study = BayesStudy {
+        path: path.to_path_buf(),
+        label: label.clone(),
+        name: c.name.clone(),
+        text,
+        parameters,
+        targets,
+        set,
+        settings,
+        jobs: c.jobs,
+        run_time,
+    };
+    // The method's own checks (budget, sizes), with the file's key.
+    // The budget against the first design and the confirmation (the other checks are above).
+    if let Err(e) = Calibrator::new(study.problem(), study.settings.clone()) {
+        return Err(StudyError::new(&label, "calibration.budget", e.to_string())
+            .with_hint("raise budget, or lower first_design or confirm_repeats")
+            .into());
+    }
+    check_builds(study)
+}
+
+/// The checks of `[calibration]`'s own values, in `errors`; its `run_time` [s], if it gives one.
+fn check_scalars(c: &CalibrationSpec, label: &str, errors: &mut Vec<StudyError>) -> Option<f64> {
     let mut err = |key: String, message: String, hint: Option<&str>| {
-        let mut e = StudyError::new(&label, key, message);
+        let mut e = StudyError::new(label, key, message);
         if let Some(h) = hint {
             e = e.with_hint(h);
         }
@@ -382,7 +444,7 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
             Some("the default 0.1 stops when the posterior moves by less than 10 % of its SD"),
         );
     }
-    let run_time = match &c.run_time {
+    match &c.run_time {
         None => None,
         Some(v) => match crate::study::file::numeric(v) {
             Some((t, dim))
@@ -401,19 +463,20 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
                 None
             }
         },
-    };
-    let set = match settings_of(&c.set, &label, "calibration.set") {
-        Ok(s) => s,
-        Err(e) => {
-            errors.push(e);
-            Vec::new()
-        }
-    };
+    }
+}
+
+/// `[[calibration.parameters]]`, checked (the errors in `errors`).
+fn parameters_of(
+    c: &CalibrationSpec,
+    label: &str,
+    errors: &mut Vec<StudyError>,
+) -> Vec<BayesParameter> {
     let mut parameters = Vec::new();
     let mut names = std::collections::BTreeSet::new();
     if c.parameters.is_empty() {
         errors.push(
-            StudyError::new(&label, "calibration.parameters", "none given")
+            StudyError::new(label, "calibration.parameters", "none given")
                 .with_hint("add [[calibration.parameters]] with name, path and range"),
         );
     }
@@ -423,14 +486,14 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
         let mut paths = Vec::new();
         if list.is_empty() {
             errors.push(
-                StudyError::new(&label, format!("{key}.path"), "no path")
+                StudyError::new(label, format!("{key}.path"), "no path")
                     .with_hint("path = \"a.b\", or several: path = [\"a.b\", \"c.d\"]"),
             );
         }
         for t in &list {
             match KeyPath::parse(t) {
                 Ok(k) => paths.push(k),
-                Err(e) => errors.push(StudyError::new(&label, format!("{key}.path"), e)),
+                Err(e) => errors.push(StudyError::new(label, format!("{key}.path"), e)),
             }
         }
         let name = p
@@ -440,7 +503,7 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
         if !names.insert(name.clone()) {
             errors.push(
                 StudyError::new(
-                    &label,
+                    label,
                     format!("{key}.name"),
                     format!("'{name}' is used twice"),
                 )
@@ -452,7 +515,7 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
             other => {
                 errors.push(
                     StudyError::new(
-                        &label,
+                        label,
                         format!("{key}.range"),
                         format!(
                             "{} number(s); a range is two numbers, [lower, upper]",
@@ -467,7 +530,7 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
         if p.range.len() == 2 && !(lo.is_finite() && hi.is_finite() && lo < hi) {
             errors.push(
                 StudyError::new(
-                    &label,
+                    label,
                     format!("{key}.range"),
                     format!("[{lo}, {hi}] is not an interval"),
                 )
@@ -480,31 +543,23 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
             range: (lo, hi),
         });
     }
-    // Two entries that write one case key: one value would be dropped unseen, and the
-    // calibration would identify something other than it says.
-    let mut writers: Vec<Writer<'_>> = set
-        .iter()
-        .map(|(p, _)| (format!("calibration.set.{p}"), p))
-        .collect();
-    for (i, p) in parameters.iter().enumerate() {
-        writers.extend(
-            p.paths
-                .iter()
-                .map(|k| (format!("calibration.parameters[{i}].path"), k)),
-        );
-    }
-    let overlap = |key: String, message: String| {
-        StudyError::new(&label, key, message)
-            .with_hint("let each case key be set by one entry of the file")
-    };
-    for (key, message) in overlapping(&writers, &[]) {
-        errors.push(overlap(key, message));
-    }
+    parameters
+}
+
+/// `[[calibration.targets]]`, checked with their base cases (the errors in `errors`); `writers`
+/// are the case keys the file's set and parameters write.
+fn targets_of(
+    c: &CalibrationSpec,
+    label: &str,
+    path: &Path,
+    writers: &[Writer<'_>],
+    errors: &mut Vec<StudyError>,
+) -> Vec<BayesTarget> {
     let dir = path.parent().unwrap_or_else(|| Path::new("."));
     let mut targets = Vec::new();
     if c.targets.is_empty() {
         errors.push(
-            StudyError::new(&label, "calibration.targets", "none given")
+            StudyError::new(label, "calibration.targets", "none given")
                 .with_hint("add [[calibration.targets]] with name, base_case, response and mean"),
         );
     }
@@ -514,7 +569,7 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
         if t.name.trim().is_empty() || !target_names.insert(t.name.clone()) {
             errors.push(
                 StudyError::new(
-                    &label,
+                    label,
                     format!("{key}.name"),
                     format!("'{}' is empty or used twice", t.name),
                 )
@@ -531,7 +586,7 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
             _ => {
                 errors.push(
                     StudyError::new(
-                        &label,
+                        label,
                         key.clone(),
                         "needs either sd > 0 and n ≥ 2 (a measured mean) or a tolerance > 0 (an \"about\" value), not both",
                     )
@@ -542,12 +597,12 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
         };
         if !t.mean.is_finite() {
             errors.push(StudyError::new(
-                &label,
+                label,
                 format!("{key}.mean"),
                 "is not finite",
             ));
         }
-        let target_set = match settings_of(&t.set, &label, &format!("{key}.set")) {
+        let target_set = match settings_of(&t.set, label, &format!("{key}.set")) {
             Ok(s) => s,
             Err(e) => {
                 errors.push(e);
@@ -560,18 +615,18 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
             .collect();
         for (k, message) in overlapping(&own, &[])
             .into_iter()
-            .chain(overlapping(&own, &writers))
+            .chain(overlapping(&own, writers))
         {
-            errors.push(overlap(k, message));
+            errors.push(overlap(label, k, message));
         }
-        let base = match BaseCase::load(&dir.join(&t.base_case), &label) {
+        let base = match BaseCase::load(&dir.join(&t.base_case), label) {
             // A typo in `response` is found before any run, as in a sweep.
             Ok(b) => {
                 let key = format!("{key}.response");
                 match crate::study::response::check_study_response(
                     &t.response,
                     &b.case,
-                    &label,
+                    label,
                     &key,
                 ) {
                     Ok(()) => Some(b),
@@ -608,38 +663,12 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
             });
         }
     }
-    if !errors.is_empty() {
-        return Err(StudyErrors { errors });
-    }
-    let settings = Settings {
-        budget: c.budget,
-        seed: c.seed,
-        first_design: c.first_design,
-        batch: c.batch.unwrap_or_else(|| c.jobs.unwrap_or(4).max(4)),
-        confirm_repeats: c.confirm_repeats,
-        particles: c.particles,
-        change: c.change,
-    };
-    let study = BayesStudy {
-        path: path.to_path_buf(),
-        label: label.clone(),
-        name: c.name.clone(),
-        text,
-        parameters,
-        targets,
-        set,
-        settings,
-        jobs: c.jobs,
-        run_time,
-    };
-    // The method's own checks (budget, sizes), with the file's key.
-    // The budget against the first design and the confirmation (the other checks are above).
-    if let Err(e) = Calibrator::new(study.problem(), study.settings.clone()) {
-        return Err(StudyError::new(&label, "calibration.budget", e.to_string())
-            .with_hint("raise budget, or lower first_design or confirm_repeats")
-            .into());
-    }
-    // Every target's case builds at the centre and the two extreme corners of the ranges.
+    targets
+}
+
+/// The study if every target's case builds at the centre and the two extreme corners of the
+/// ranges; otherwise every error.
+fn check_builds(study: BayesStudy) -> Result<BayesStudy, StudyErrors> {
     let mut errors = Vec::new();
     let corners: [Vec<f64>; 3] = [
         study
@@ -664,7 +693,7 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
                 &point,
                 1,
                 "check",
-                &label,
+                &study.label,
                 &format!("calibration.targets[{k}] at {w}"),
             ) {
                 errors.extend(e.errors);
@@ -676,6 +705,13 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
     } else {
         Err(StudyErrors { errors })
     }
+}
+
+/// Two entries of the file that write one case key: one value would be dropped unseen, and the
+/// calibration would identify something other than it says.
+fn overlap(label: &str, key: String, message: String) -> StudyError {
+    StudyError::new(label, key, message)
+        .with_hint("let each case key be set by one entry of the file")
 }
 
 impl BayesStudy {

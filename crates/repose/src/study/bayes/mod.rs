@@ -2,7 +2,7 @@
 //! "bayesian"`: several parameters against several targets, each target with its own base case
 //! and response (docs/studies.md, "Bayesian calibration"). The method is repose-lab's
 //! [`repose_lab::bayes`]; this module reads the file, runs the points the method asks for through
-//! the study runner's batch entry point ([`super::runner::run_batch`], as sweeps do: atomic run
+//! the study runner's batch entry point ([`super::batch::run_batch`], as sweeps do: atomic run
 //! folders, resumable), runs the confirmation at the posterior mean and writes the outputs.
 //!
 //! Runs of target k go to `OUT/runs/tK/pNNN-r00/` (NNN the point's index over the whole

@@ -74,6 +74,23 @@ pub(super) fn write_report(
         ),
         ("repose", format!("{} ({date})", crate::VERSION)),
     ]);
+    posterior_section(&mut html, study, posterior, words, plots);
+    targets_section(&mut html, study, posterior, confirmations, plots);
+    rounds_section(&mut html, study, calibrator);
+    runs_section(&mut html, study, runs);
+    html.details("The calibration file", &escape(&study.text));
+    write_text(&out.join("report.html"), &html.finish())?;
+    Ok(())
+}
+
+/// The posterior: each parameter's marginal, what the tests identify and the corner plot.
+fn posterior_section(
+    html: &mut Html,
+    study: &BayesStudy,
+    posterior: &Posterior,
+    words: &[String],
+    plots: &Plots,
+) {
     html.heading("Posterior");
     let header: Vec<String> = [
         "parameter",
@@ -120,6 +137,16 @@ pub(super) fn write_report(
             "The posterior: each parameter's marginal (histogram, its 95 % interval and mean in orange) and each pair's samples. Also corner.svg and corner.png; the samples are in samples.csv.",
         );
     }
+}
+
+/// Each target: measured, predicted, the confirmation, and its plot.
+fn targets_section(
+    html: &mut Html,
+    study: &BayesStudy,
+    posterior: &Posterior,
+    confirmations: &[Option<Result<Confirmation, String>>],
+    plots: &Plots,
+) {
     html.heading("Targets");
     let header: Vec<String> = [
         "target",
@@ -184,6 +211,10 @@ pub(super) fn write_report(
             );
         }
     }
+}
+
+/// The posterior after the first design and after each round.
+fn rounds_section(html: &mut Html, study: &BayesStudy, calibrator: &Calibrator) {
     html.heading("Rounds");
     let mut header = vec!["after".to_string(), "points".into(), "simulations".into()];
     header.extend(
@@ -216,6 +247,10 @@ pub(super) fn write_report(
         })
         .collect();
     html.table(&header, &rows);
+}
+
+/// Every run.
+fn runs_section(html: &mut Html, study: &BayesStudy, runs: &[BayesRun]) {
     html.heading("Runs");
     let mut header = vec![
         "target".to_string(),
@@ -244,7 +279,4 @@ pub(super) fn write_report(
         })
         .collect();
     html.table(&header, &rows);
-    html.details("The calibration file", &escape(&study.text));
-    write_text(&out.join("report.html"), &html.finish())?;
-    Ok(())
 }

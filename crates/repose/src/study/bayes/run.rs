@@ -12,15 +12,16 @@ use repose_lab::calibration::{self as lab, Confirmation};
 use repose_lab::stats::Summary;
 
 use super::ALPHA;
-use super::file::BayesStudy;
+use super::file::{BayesStudy, BayesTarget};
 use super::outputs::{runs_csv, samples_csv, write_posterior_json};
 use super::plots::write_plots;
 use super::report::write_report;
+use crate::study::batch::run_batch;
 use crate::study::file::StudyError;
 use crate::study::format::{interval, sig};
 use crate::study::plan::{Point, Run, runs_of};
 use crate::study::report::{utc_now, write_text};
-use crate::study::runner::{BatchOptions, RunResult, RunStatus, run_batch};
+use crate::study::runner::{BatchOptions, RunResult, RunStatus};
 use crate::study::{StudyFailure, StudyOptions};
 
 /// One run of the calibration, for runs.csv and the report.
@@ -210,18 +211,7 @@ pub fn calibrate(study: &BayesStudy, opts: &StudyOptions) -> Result<BayesOutcome
                     "{}: {} simulation(s); posterior means {}",
                     stage,
                     calibrator.simulations(),
-                    p.summary
-                        .marginals
-                        .iter()
-                        .zip(&study.parameters)
-                        .map(|(m, q)| format!(
-                            "{} = {} {}",
-                            q.name,
-                            sig(m.mean),
-                            interval(m.interval_95.0, m.interval_95.1)
-                        ))
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    means_words(study, p)
                 );
             }
         }
@@ -257,31 +247,7 @@ pub fn calibrate(study: &BayesStudy, opts: &StudyOptions) -> Result<BayesOutcome
         )?;
         for (k, t) in study.targets.iter().enumerate() {
             let values: Vec<f64> = responses[0][k].iter().flatten().copied().collect();
-            let target = match t.target.uncertainty {
-                Uncertainty::Measured { sd, n } => Summary::new(t.target.mean, sd, n)
-                    .map(lab::Target::Measured)
-                    .unwrap_or(lab::Target::Value(t.target.mean)),
-                Uncertainty::Tolerance(_) => lab::Target::Value(t.target.mean),
-            };
-            let half = 1.96 * t.target.uncertainty.variance().sqrt();
-            confirmations[k] = Some(lab::confirm(&values, &target, ALPHA).map_err(|e| {
-                // One run, or runs that all agree (a deterministic case): no t-test, but whether
-                // they fall within the target's 95 % band.
-                let inside = values
-                    .iter()
-                    .filter(|v| (**v - t.target.mean).abs() <= half)
-                    .count();
-                if values.is_empty() {
-                    format!("none of {repeats} run(s) gave a response")
-                } else {
-                    format!(
-                        "no t-test ({e}); {inside} of {} run(s) ({}) within the target's 95 % band {}",
-                        values.len(),
-                        values.iter().map(|v| sig(*v)).collect::<Vec<_>>().join(", "),
-                        interval(t.target.mean - half, t.target.mean + half)
-                    )
-                }
-            }));
+            confirmations[k] = Some(confirmation_of(t, &values, repeats));
             confirmation_values[k] = values;
         }
     }
@@ -336,5 +302,61 @@ pub fn calibrate(study: &BayesStudy, opts: &StudyOptions) -> Result<BayesOutcome
         confirmations,
         words,
         wall_time,
+    })
+}
+
+/// The posterior means with their 95 % intervals, for the progress line of a round.
+fn means_words(study: &BayesStudy, p: &Posterior) -> String {
+    p.summary
+        .marginals
+        .iter()
+        .zip(&study.parameters)
+        .map(|(m, q)| {
+            format!(
+                "{} = {} {}",
+                q.name,
+                sig(m.mean),
+                interval(m.interval_95.0, m.interval_95.1)
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The confirmation of target `t` by the `values` its `repeats` runs at the posterior mean gave:
+/// the t-test against what was measured, or why there is none.
+fn confirmation_of(
+    t: &BayesTarget,
+    values: &[f64],
+    repeats: usize,
+) -> Result<Confirmation, String> {
+    let target = match t.target.uncertainty {
+        Uncertainty::Measured { sd, n } => Summary::new(t.target.mean, sd, n)
+            .map(lab::Target::Measured)
+            .unwrap_or(lab::Target::Value(t.target.mean)),
+        Uncertainty::Tolerance(_) => lab::Target::Value(t.target.mean),
+    };
+    let half = 1.96 * t.target.uncertainty.variance().sqrt();
+    lab::confirm(values, &target, ALPHA).map_err(|e| {
+        // One run, or runs that all agree (a deterministic case): no t-test, but whether
+        // they fall within the target's 95 % band.
+        let inside = values
+            .iter()
+            .filter(|v| (**v - t.target.mean).abs() <= half)
+            .count();
+        if values.is_empty() {
+            format!("none of {repeats} run(s) gave a response")
+        } else {
+            format!(
+                "no t-test ({e}); {inside} of {} run(s) ({}) within the target's 95 % band {}",
+                values.len(),
+                values
+                    .iter()
+                    .map(|v| sig(*v))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                interval(t.target.mean - half, t.target.mean + half)
+            )
+        }
     })
 }
