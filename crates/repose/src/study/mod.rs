@@ -709,26 +709,17 @@ pub fn sweep(study: &Study, opts: &StudyOptions) -> Result<SweepOutcome, StudyFa
     });
     let plot_svg_text = write_plot_files(&plot, &out, "plot")?;
 
-    let json = serde_json::json!({
-        "study": study.name,
-        "command": "sweep",
-        "study_file": study.label,
-        "base_case": study.base_case.display().to_string(),
-        "response": study.response,
-        "alpha": study.alpha,
-        "seed": study.seed,
-        "seed_rule": "seed + 1000·point + repeat",
-        "jobs": jobs_of(study, opts),
-        "scheduler": match scheduler_of(study, opts) {
-            slurm::Scheduler::Local => "local",
-            slurm::Scheduler::Slurm(_) => "slurm",
-        },
-        "repose_version": crate::VERSION,
-        "started": date,
-        "wall_time": wall_time,
-        "runs": run_counts(&results),
-        "points": stats.iter().map(|s| report::point_json(s, study.alpha)).collect::<Vec<_>>(),
-    });
+    let json = study_json(
+        study,
+        opts,
+        "sweep",
+        &date,
+        wall_time,
+        serde_json::json!({
+            "runs": run_counts(&results),
+            "points": stats.iter().map(|s| report::point_json(s, study.alpha)).collect::<Vec<_>>(),
+        }),
+    );
     crate::output::write_json_atomic(out.join("study.json"), &json)
         .map_err(|e| anyhow::anyhow!("writing study.json: {e}"))?;
 
@@ -1379,9 +1370,39 @@ fn calibration_json(
             .map(|p| report::point_json(p, study.alpha))
             .collect::<Vec<_>>()
     };
-    serde_json::json!({
+    study_json(
+        study,
+        opts,
+        "calibrate",
+        date,
+        wall_time,
+        serde_json::json!({
+            "target": { "mean": c.target.mean, "sd": c.target.sd, "n": c.target.n },
+            "calibration": cal,
+            "confirmation": conf,
+            "simulations": results.len(),
+            "runs": run_counts(results),
+            "design": pts(design),
+            "confirmation_points": pts(confirmation_stats),
+            "validation": pts(validation),
+        }),
+    )
+}
+
+/// `study.json`: the head a sweep and a calibration share (the study, the command, its file,
+/// base case, response, level and seeds, where its runs ran, the version and the times), then
+/// `rest`, the command's own keys, in their order.
+fn study_json(
+    study: &Study,
+    opts: &StudyOptions,
+    command: &str,
+    date: &str,
+    wall_time: f64,
+    rest: serde_json::Value,
+) -> serde_json::Value {
+    let mut json = serde_json::json!({
         "study": study.name,
-        "command": "calibrate",
+        "command": command,
         "study_file": study.label,
         "base_case": study.base_case.display().to_string(),
         "response": study.response,
@@ -1396,13 +1417,9 @@ fn calibration_json(
         "repose_version": crate::VERSION,
         "started": date,
         "wall_time": wall_time,
-        "target": { "mean": c.target.mean, "sd": c.target.sd, "n": c.target.n },
-        "calibration": cal,
-        "confirmation": conf,
-        "simulations": results.len(),
-        "runs": run_counts(results),
-        "design": pts(design),
-        "confirmation_points": pts(confirmation_stats),
-        "validation": pts(validation),
-    })
+    });
+    if let (Some(head), serde_json::Value::Object(rest)) = (json.as_object_mut(), rest) {
+        head.extend(rest);
+    }
+    json
 }
