@@ -5,6 +5,7 @@ import os
 import signal
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -279,6 +280,28 @@ def test_a_checkpoint_of_a_stepped_simulation_resumes_with_the_same_bits(balls, 
     (tmp_path / "junk.ckpt").write_bytes(b"not a checkpoint")
     with pytest.raises(repose.ResumeError, match="not a repose checkpoint"):
         case.resume(tmp_path / "junk.ckpt")
+
+
+def test_a_stepped_checkpoint_refuses_a_particle_file_changed_since(balls, tmp_path):
+    """A stepped simulation's checkpoint records what its case's files held, as `repose run`'s
+    does: a particle file changed between `checkpoint` and `resume` (the case text the same) is
+    refused, naming it; put back, the resume goes on."""
+    row = "x,y,z,vx,vy,vz,wx,wy,wz,radius\n0.05,0,{z},0,0,0,0,0,0,0.005\n"
+    bed = tmp_path / "bed.csv"
+    bed.write_text(row.format(z=0.02))
+    text = Path(balls).read_text()
+    text += '\n[[particle_files]]\nfile = "bed.csv"\nmaterial = "glass"\n'
+    case = repose.Case.from_toml(text, base_dir=tmp_path, name="bed")
+    sim = case.build(threads=1)
+    sim.run_until(case.duration / 2)
+    path = sim.checkpoint(tmp_path / "ck")
+    bed.write_text(row.format(z=0.03))
+    moved = repose.Case.from_toml(text, base_dir=tmp_path, name="bed")
+    with pytest.raises(repose.ResumeError, match="bed.csv.*changed"):
+        moved.resume(path)
+    bed.write_text(row.format(z=0.02))
+    again = repose.Case.from_toml(text, base_dir=tmp_path, name="bed").resume(path, threads=1)
+    assert again.steps == sim.steps
 
 
 def test_a_run_s_checkpoint_resumes_as_a_simulation(balls, tmp_path):
