@@ -59,7 +59,8 @@ pub(crate) fn check_rest(key: &str, rest: &RestSpec, out: &mut Problems<'_, '_>)
     }
 }
 
-/// Warns when the run's duration is shorter than an experiment's phases may take.
+/// Warns when the run's duration is shorter than an experiment's phases may take (`total`, the
+/// sum of their time limits; none when a limit is not finite, which its own check refuses).
 pub(crate) fn check_duration(
     key: &str,
     total: f64,
@@ -69,6 +70,7 @@ pub(crate) fn check_duration(
 ) {
     if let Some(s) = &p.simulation
         && positive(s.duration.si())
+        && total.is_finite()
         && total > s.duration.si()
     {
         out.warn(

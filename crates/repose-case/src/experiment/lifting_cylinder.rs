@@ -239,23 +239,13 @@ pub(crate) fn check(c: &LiftingCylinderSpec, p: &Partial, out: &mut Problems<'_,
         out.positive(k(name), *v, "s", None);
     }
     let total = c.fill_time_limit.si() + c.lift_time_limit_si() + c.settle_time_limit.si();
-    if let Some(s) = &p.simulation
-        && positive(s.duration.si())
-        && total.is_finite()
-        && total > s.duration.si()
-    {
-        out.warn(
-            "simulation.duration",
-            format!(
-                "duration = {} s is shorter than the lifting_cylinder phases may take \
-                 (fill_time_limit + lift_time_limit + settle_time_limit = {} s); the run stops \
-                 at duration",
-                exact(s.duration.si()),
-                num(total)
-            ),
-            None,
-        );
-    }
+    super::checks::check_duration(
+        key,
+        total,
+        "fill_time_limit + lift_time_limit + settle_time_limit",
+        p,
+        out,
+    );
 }
 
 /// Refuses a lift faster than a particle falls the cylinder's height, `√(2gH)`: the cylinder

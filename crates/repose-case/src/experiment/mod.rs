@@ -277,11 +277,6 @@ impl Experiment {
         }
     }
 
-    /// The particles the experiment's factory makes [-].
-    fn count(&self) -> usize {
-        self.factory_request().count
-    }
-
     /// Refuses a count of particles that its closed container cannot hold at a loose packing,
     /// in the preset's own keys: they would wait in the factory's region for room that never
     /// comes, and the test would run on fewer particles than the case asks for.
@@ -295,7 +290,7 @@ impl Experiment {
             return;
         };
         let holds = (packing * volume / mean_body_volume).floor();
-        let count = self.count();
+        let count = self.factory_request().count;
         if !(holds.is_finite() && count as f64 > holds) {
             return;
         }

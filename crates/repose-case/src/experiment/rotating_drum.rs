@@ -205,8 +205,9 @@ fn default_sample_every() -> Time {
     Time::new(0.05)
 }
 
-/// Default solid fraction of the poured bed [-].
-pub const DEFAULT_PACKING: f64 = 0.60;
+/// Default solid fraction of the poured bed: the loose packing every preset's container is
+/// taken to hold ([`super::LOOSE_PACKING_FRACTION`]) [-].
+pub const DEFAULT_PACKING: f64 = super::LOOSE_PACKING_FRACTION;
 /// Default fill fraction (the GranuDrum's half filling) [-].
 pub const DEFAULT_FILL_FRACTION: f64 = 0.5;
 
