@@ -174,8 +174,9 @@ def test_runs_in_threads_each_give_the_bits_of_a_run_alone(balls, tmp_path):
         t.start()
     for t in threads:
         t.join()
+    assert sorted(results) == [0, 1, 2], "a thread's run raised"
     for r in results.values():
-        assert without_timing(r.summary)["kinetic_energy"] == alone.summary["kinetic_energy"]
+        assert r.summary["kinetic_energy"] == alone.summary["kinetic_energy"]
         assert (r.out_dir / "states.csv").read_bytes() == (
             tmp_path / "alone/states.csv"
         ).read_bytes()

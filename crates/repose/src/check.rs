@@ -49,7 +49,7 @@ pub fn report(case: &Case) -> String {
         } else {
             String::new()
         },
-        (case.duration / case.settings.time_step - 1e-9).ceil() as u64
+        crate::facts::steps_for(case.duration, case.settings.time_step)
     );
     let _ = writeln!(
         out,

@@ -124,7 +124,6 @@ pub fn host_name() -> String {
 #[derive(Debug)]
 pub struct FolderLock {
     file: File,
-    path: PathBuf,
     /// A note for the user when the lock was taken over from a dead process.
     pub taken_over: Option<String>,
 }
@@ -206,16 +205,7 @@ impl FolderLock {
             file.sync_data()
         };
         write(&mut file).map_err(io)?;
-        Ok(FolderLock {
-            file,
-            path,
-            taken_over,
-        })
-    }
-
-    /// The lock file.
-    pub fn path(&self) -> &Path {
-        &self.path
+        Ok(FolderLock { file, taken_over })
     }
 }
 

@@ -1338,6 +1338,19 @@ fn study_files_that_vary_something_else_are_refused_before_any_run() {
         }
         assert!(!out.join("runs").exists(), "{body}: runs were made");
     }
+    // Two calibrated paths that write one key, with no `set`: said once, not once more as if
+    // compared with an empty `set`.
+    let study = study_file(
+        &dir,
+        &calibration.replace(
+            "path = \"interactions[glass,steel].restitution\"",
+            "path = [\"interactions[glass,steel].restitution\", \"interactions[steel,glass].restitution\"]",
+        ),
+    );
+    let o = study_command("calibrate", &study, &dir.join("twice"), &["-q"]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert_eq!(t.matches("write the same case key").count(), 1, "{t}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

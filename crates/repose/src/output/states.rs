@@ -40,29 +40,17 @@ pub struct StatesWriter {
 
 /// The first bytes of a states file, checked against a checkpoint
 /// ([`StatesWriter::check_prefix`]), to continue it with [`StatesWriter::resume`].
+#[derive(Debug)]
 pub struct Prefix {
     length: u64,
     hasher: Sha256,
 }
 
-impl std::fmt::Debug for Prefix {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Prefix")
-            .field("length", &self.length)
-            .finish()
-    }
-}
-
 /// A file with the SHA-256 of every byte written to it (from its start).
+#[derive(Debug)]
 struct Hashed {
     file: File,
     hasher: Sha256,
-}
-
-impl std::fmt::Debug for Hashed {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Hashed").field("file", &self.file).finish()
-    }
 }
 
 impl Write for Hashed {

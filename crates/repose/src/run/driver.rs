@@ -138,12 +138,7 @@ impl Driver<'_> {
         let header = checkpoint::Header {
             build: crate::VERSION.into(),
             case: self.case.resolved_toml.clone(),
-            inputs: self
-                .case
-                .inputs
-                .iter()
-                .map(|(name, f)| (name.clone(), f.fingerprint.clone()))
-                .collect(),
+            inputs: crate::stepping::input_fingerprints(self.case),
             time: sim.world.time,
             step: sim.world.step,
             run: serde_json::to_value(&run).context("encoding the run's state")?,
@@ -363,11 +358,7 @@ pub(super) fn summarize(
             .collect(),
         outputs,
         warnings: case.warnings.clone(),
-        inputs: case
-            .inputs
-            .iter()
-            .map(|(name, f)| (name.clone(), f.fingerprint.clone()))
-            .collect(),
+        inputs: crate::stepping::input_fingerprints(case),
         factories: sim
             .factories
             .iter()

@@ -96,7 +96,7 @@ fn run_locked(mut case: Case, opts: &RunOptions, running: &mut bool) -> Result<R
     let duration = case.duration;
     let dt = case.settings.time_step;
     // Enough steps to reach the duration (a step is not split to land on it exactly).
-    let total_steps = (duration / dt - 1e-9).ceil().max(1.0) as u64;
+    let total_steps = crate::facts::steps_for(duration, dt);
 
     // What needs the case's world, before the simulation takes it.
     let extent = plane_extent(&case.world);

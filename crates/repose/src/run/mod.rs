@@ -23,6 +23,7 @@ use repose_dem::health::Instability;
 
 pub use driver::model_summary;
 pub use execute::execute;
+pub(crate) use outputs::case_inputs;
 pub use outputs::export_geometry;
 pub(crate) use state::changed_inputs;
 
@@ -171,7 +172,6 @@ impl std::error::Error for ResumeRefused {}
 pub fn is_bad_output(e: &anyhow::Error) -> bool {
     e.chain().any(|cause| {
         cause.is::<repose_case::output_path::OutputPathError>()
-            || cause.is::<repose_case::confined::LinkRefused>()
             || cause
                 .downcast_ref::<std::io::Error>()
                 .is_some_and(|io| repose_case::confined::refusal(io).is_some())

@@ -240,6 +240,15 @@ pub(super) fn refuse_links(out_dir: &Path, case: &Case, export_geometry: bool) -
     Ok(())
 }
 
+/// The files `case` reads besides its case file (meshes, particle files), each with the key that
+/// names it: what no output may overwrite.
+pub(crate) fn case_inputs(case: &Case) -> Vec<(String, PathBuf)> {
+    case.inputs
+        .values()
+        .map(|f| (f.key.clone(), f.path.clone()))
+        .collect()
+}
+
 /// Refuses a run whose outputs would overwrite one of its inputs: `inputs` (the case file, ...)
 /// and the case's meshes and particle files, compared by their canonical paths with every file
 /// the run writes into `out_dir` and with the folders it fills (the VTK folder, the checkpoints,
@@ -257,7 +266,7 @@ pub(super) fn refuse_overwriting_inputs(
     let read: Vec<(String, PathBuf)> = inputs
         .iter()
         .cloned()
-        .chain(crate::study::case_inputs(case))
+        .chain(case_inputs(case))
         .filter_map(|(what, p)| Some((what, p.canonicalize().ok()?)))
         .collect();
     // (key, path relative to out_dir, whether it is a folder repose fills)

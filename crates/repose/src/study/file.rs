@@ -854,8 +854,8 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyErrors> {
             .map(|p| ("calibration.path".to_string(), p))
             .collect();
         let set: Vec<Writer<'_>> = study_set.iter().map(|(k, p)| (k.clone(), p)).collect();
-        report_overlaps(&calibrated, &[], &mut err);
-        report_overlaps(&calibrated, &set, &mut err);
+        report_overlaps(&calibrated, None, &mut err);
+        report_overlaps(&calibrated, Some(&set), &mut err);
         let mut outer = set;
         outer.extend(calibrated);
         for (i, g) in validation.iter().enumerate() {
@@ -863,7 +863,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyErrors> {
             let own = set_writers(g, &key);
             let mut inner: Vec<Writer<'_>> = own.iter().map(|(k, p)| (k.clone(), p)).collect();
             inner.extend(grid_writers(g, &key));
-            report_overlaps(&inner, &outer, &mut err);
+            report_overlaps(&inner, Some(&outer), &mut err);
         }
     }
     let (scheduler, slurm) = scheduler_of(s.scheduler.as_deref(), spec.slurm.as_ref(), &mut err);
@@ -957,22 +957,28 @@ pub(super) fn range_of(key: &str, range: &[f64], err: &mut ErrFn<'_>) -> Option<
 /// the key path.
 pub(super) type Writer<'a> = (String, &'a KeyPath);
 
-/// Each pair of `writers` (with `others`: each pair of one of `writers` and one of `others`)
-/// that write the same place of the case, as (study key, message): a run would take one of
-/// the two values and drop the other unseen, so that the study varies or calibrates something
-/// other than it says.
-pub(super) fn overlapping(writers: &[Writer<'_>], others: &[Writer<'_>]) -> Vec<(String, String)> {
+/// Each pair of `writers` (with `others` given: each pair of one of `writers` and one of
+/// `others`, none when `others` is empty) that write the same place of the case, as (study key,
+/// message): a run would take one of the two values and drop the other unseen, so that the
+/// study varies or calibrates something other than it says.
+pub(super) fn overlapping(
+    writers: &[Writer<'_>],
+    others: Option<&[Writer<'_>]>,
+) -> Vec<(String, String)> {
     let mut pairs = Vec::new();
-    if others.is_empty() {
-        for (i, a) in writers.iter().enumerate() {
-            for b in &writers[i + 1..] {
-                pairs.push((a, b));
+    match others {
+        None => {
+            for (i, a) in writers.iter().enumerate() {
+                for b in &writers[i + 1..] {
+                    pairs.push((a, b));
+                }
             }
         }
-    } else {
-        for a in others {
-            for b in writers {
-                pairs.push((a, b));
+        Some(others) => {
+            for a in others {
+                for b in writers {
+                    pairs.push((a, b));
+                }
             }
         }
     }
@@ -1010,7 +1016,7 @@ fn grid_writers<'a>(g: &'a Grid, key: &str) -> Vec<Writer<'a>> {
 }
 
 /// [`overlapping`] reported through `err`, with the hint.
-fn report_overlaps(writers: &[Writer<'_>], others: &[Writer<'_>], err: &mut ErrFn<'_>) {
+fn report_overlaps(writers: &[Writer<'_>], others: Option<&[Writer<'_>]>, err: &mut ErrFn<'_>) {
     for (key, message) in overlapping(writers, others) {
         err(
             key,
@@ -1124,7 +1130,7 @@ fn grid(
                 .map(|k| (format!("{key}.parameters[{i}].path"), k)),
         );
     }
-    report_overlaps(&writers, &[], err);
+    report_overlaps(&writers, None, err);
     let mut exps = Vec::new();
     for (i, e) in experiment.iter().enumerate() {
         let ekey = format!("{key}.experiment[{i}]");

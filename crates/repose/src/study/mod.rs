@@ -265,26 +265,6 @@ pub(crate) fn refuse_overwriting_inputs(
     Ok(())
 }
 
-/// The files a case reads: its meshes and particle files, each with what it is in words.
-pub(crate) fn case_inputs(case: &repose_case::Case) -> Vec<(String, PathBuf)> {
-    let mut inputs: Vec<(String, PathBuf)> = case
-        .resolved
-        .particle_files
-        .iter()
-        .enumerate()
-        .map(|(i, f)| (format!("particle_files[{i}].file"), PathBuf::from(&f.file)))
-        .collect();
-    for (i, w) in case.resolved.walls.iter().enumerate() {
-        if let Some(m) = &w.mesh {
-            inputs.push((
-                format!("the mesh of walls[{i}] ({})", w.name),
-                PathBuf::from(&m.file),
-            ));
-        }
-    }
-    inputs
-}
-
 /// Creates the output folder and takes its lock (one study process per folder).
 fn lock_out(
     study: &Study,
@@ -302,7 +282,7 @@ fn lock_out(
         ("the study file".to_string(), study.path.clone()),
         ("the base case".to_string(), study.base_case.clone()),
     ];
-    inputs.extend(case_inputs(&base.case));
+    inputs.extend(crate::run::case_inputs(&base.case));
     refuse_overwriting_inputs(&study.label, out, &inputs)?;
     // A local study removes the runs' temporary folders, in which Slurm tasks of this study may
     // still be writing.

@@ -715,10 +715,6 @@ fn run_one(
             export_geometry: false,
             resume,
             interrupt: opts.interrupt.clone(),
-            inputs: vec![
-                ("the study file".into(), PathBuf::from(opts.label)),
-                ("the study's base case".into(), base.path.clone()),
-            ],
             ..RunOptions::default()
         };
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| execute(case, &run_opts)))

@@ -302,7 +302,7 @@ pub fn load(path: &Path) -> Result<BayesStudy, StudyErrors> {
                 .map(|k| (format!("calibration.parameters[{i}].path"), k)),
         );
     }
-    for (key, message) in overlapping(&writers, &[]) {
+    for (key, message) in overlapping(&writers, None) {
         errors.push(overlap(&label, key, message));
     }
     let targets = targets_of(c, &label, path, &writers, &mut errors);
@@ -613,9 +613,9 @@ fn targets_of(
             .iter()
             .map(|(p, _)| (format!("{key}.set.{p}"), p))
             .collect();
-        for (k, message) in overlapping(&own, &[])
+        for (k, message) in overlapping(&own, None)
             .into_iter()
-            .chain(overlapping(&own, writers))
+            .chain(overlapping(&own, Some(writers)))
         {
             errors.push(overlap(label, k, message));
         }

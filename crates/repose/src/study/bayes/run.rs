@@ -152,7 +152,7 @@ pub fn calibrate(study: &BayesStudy, opts: &StudyOptions) -> Result<BayesOutcome
             format!("the base case of target {}", t.name),
             t.base.path.clone(),
         ));
-        inputs.extend(crate::study::case_inputs(&t.base.case));
+        inputs.extend(crate::run::case_inputs(&t.base.case));
     }
     crate::study::refuse_overwriting_inputs(&study.label, &out, &inputs)?;
     let mut calibrator = Calibrator::new(study.problem(), study.settings.clone()).map_err(|e| {
